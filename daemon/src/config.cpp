@@ -120,6 +120,25 @@ class Decoder {
     return out;
   }
 
+  /// An array of 1..max finite numbers in [lo, hi].
+  std::optional<std::vector<double>> number_list(const toml::table* t, std::string_view where,
+                                                 std::string_view key, std::size_t max, double lo,
+                                                 double hi) const {
+    const auto* node = t ? t->get(key) : nullptr;
+    if (!node) return std::nullopt;
+    const auto* a = node->as_array();
+    const std::string what = "must be an array of 1.." + std::to_string(max) + " numbers in " +
+                             num(lo) + ".." + num(hi);
+    if (!a || a->empty() || a->size() > max) fail(join(where, key), what);
+    std::vector<double> out;
+    for (const auto& e : *a) {
+      const auto v = as_number(e);
+      if (!v || !std::isfinite(*v) || *v < lo || *v > hi) fail(join(where, key), what);
+      out.push_back(*v);
+    }
+    return out;
+  }
+
   std::optional<Eigen::Vector3d> vec3(const toml::table* t, std::string_view where,
                                       std::string_view key) const {
     const auto v = numbers(t, where, key, 3);
@@ -342,13 +361,57 @@ void decode_nominal_tool(const Decoder& d, const toml::table& root, core::ToolFr
 
 void decode_acquisition(const Decoder& d, const toml::table& root, AcquisitionSection& a) {
   constexpr std::string_view w = "acquisition";
-  const auto* t = d.section(root, w, {"points", "seed", "edge_margin_mm", "approach_mm"});
+  const auto* t =
+      d.section(root, w, {"routine", "points", "seed", "edge_margin_mm", "approach_mm"});
+  set(a.routine, d.string(t, w, "routine"));
+  if (a.routine != "fused" && a.routine != "tof")
+    d.fail("acquisition.routine", "must be \"fused\" or \"tof\", not \"" + a.routine + "\"");
   set(a.points, d.integer(t, w, "points", 10, 100000));
   if (const auto s = d.integer(t, w, "seed", 0, std::numeric_limits<long long>::max())) {
     a.seed = static_cast<std::uint64_t>(*s);
   }
   set(a.edge_margin_mm, d.number(t, w, "edge_margin_mm", 0, 10000));
   set(a.approach_mm, d.number(t, w, "approach_mm", 0, 1000));
+}
+
+void decode_fused(const Decoder& d, const toml::table& root, FusedSection& f) {
+  constexpr std::string_view w = "fused";
+  const auto* t = d.section(
+      root, w,
+      {"tof_points", "peakups", "peakup_water_path_mm", "peakup_search_grid",
+       "peakup_search_half_range_deg", "peakup_grid", "peakup_half_range_deg",
+       "peakup_max_passes", "edge_water_paths_mm", "edge_spins_deg", "edge_scan_half_length_mm",
+       "edge_scan_points", "edge_spread_mm", "robot_position_sigma_mm",
+       "robot_orientation_sigma_urad", "tof_sigma_us"});
+  set(f.tof_points, d.integer(t, w, "tof_points", 10, 10000));
+  set(f.peakups, d.integer(t, w, "peakups", 1, 9));
+  if (const auto p = d.number(t, w, "peakup_water_path_mm", 1, core::kMaxWaterPathMm))
+    f.peakup_water_path_mm = *p;
+  // Grids are odd (a sample at the centre) and hold at most 99 samples per pass: the sample's
+  // point index is 10000 + 1000·site + 100·pass + k (docs/fused-acquisition.md).
+  const auto grid = [&](std::string_view key, int& out) {
+    if (const auto g = d.integer(t, w, key, 3, 9)) {
+      if (*g % 2 == 0) d.fail(std::string(w) + "." + std::string(key), "must be odd (3, 5, 7, 9)");
+      out = static_cast<int>(*g);
+    }
+  };
+  grid("peakup_search_grid", f.peakup_search_grid);
+  grid("peakup_grid", f.peakup_grid);
+  set(f.peakup_search_half_range_deg, d.number(t, w, "peakup_search_half_range_deg", 0.05, 10));
+  set(f.peakup_half_range_deg, d.number(t, w, "peakup_half_range_deg", 0.05, 10));
+  set(f.peakup_max_passes, d.integer(t, w, "peakup_max_passes", 1, 9));
+  if (auto v = d.number_list(t, w, "edge_water_paths_mm", 8, 1, core::kMaxWaterPathMm))
+    f.edge_water_paths_mm = std::move(*v);
+  if (auto v = d.number_list(t, w, "edge_spins_deg", 12, -360, 360))
+    f.edge_spins_deg = std::move(*v);
+  if (f.edge_water_paths_mm.size() * f.edge_spins_deg.size() * 2 > 99)
+    d.fail("fused.edge_spins_deg", "with edge_water_paths_mm gives more than 99 crossings");
+  set(f.edge_scan_half_length_mm, d.number(t, w, "edge_scan_half_length_mm", 0.1, 50));
+  set(f.edge_scan_points, d.integer(t, w, "edge_scan_points", 7, 99));
+  set(f.edge_spread_mm, d.number(t, w, "edge_spread_mm", 0, 1000));
+  set(f.robot_position_sigma_mm, d.number(t, w, "robot_position_sigma_mm", 1e-6, 10));
+  set(f.robot_orientation_sigma_urad, d.number(t, w, "robot_orientation_sigma_urad", 1e-3, 1e5));
+  set(f.tof_sigma_us, d.number(t, w, "tof_sigma_us", 1e-7, 1));
 }
 
 void decode_verify(const Decoder& d, const toml::table& root, VerifySection& v) {
@@ -413,7 +476,7 @@ DaemonConfig parse_config(std::string_view toml_text, const std::filesystem::pat
   }
   d.only_keys(root, "",
               {"cell_name", "robot", "pulser", "digitizer", "tof", "plane", "probe", "water",
-               "nominal_tool", "acquisition", "verify", "store", "server", "log"});
+               "nominal_tool", "acquisition", "fused", "verify", "store", "server", "log"});
   const auto base = source.parent_path();
   DaemonConfig c;
   c.source = source;
@@ -436,6 +499,7 @@ DaemonConfig parse_config(std::string_view toml_text, const std::filesystem::pat
   decode_water(d, root, c.water);
   decode_nominal_tool(d, root, c.nominal_tool);
   decode_acquisition(d, root, c.acquisition);
+  decode_fused(d, root, c.fused);
   decode_verify(d, root, c.verify);
   {
     constexpr std::string_view w = "store";

@@ -14,6 +14,9 @@
 #include <set>
 #include <sstream>
 
+#include "tfcal/core/fused.hpp"
+#include "tfcal/core/fused_plan.hpp"
+#include "tfcal/core/fused_records.hpp"
 #include "tfcal/core/planning.hpp"
 #include "tfcal/core/problem.hpp"
 #include "tfcal/core/signal/tof.hpp"
@@ -69,6 +72,11 @@ proto::Record to_proto_record(const StoredRecord& r) {
   p.joints_deg = r.joints_deg;
   p.point = r.point;
   p.time = r.time;
+  if (r.kind != "tof") {
+    p.kind = proto::parse_record_kind(r.kind).value_or(proto::RecordKind::tof);
+    p.group = r.group;
+    if (r.edge >= 0) p.edge = r.edge;
+  }
   return p;
 }
 
@@ -76,6 +84,8 @@ json record_json(const StoredRecord& r) {
   json j = pose_json(r.flange);
   j["point"] = r.point;
   j["kind"] = r.kind;
+  if (r.group >= 0) j["group"] = r.group;
+  if (r.edge >= 0) j["edge"] = r.edge;
   j["joints_deg"] = r.joints_deg;
   j["tof_us"] = r.tof_us;
   j["amplitude_v"] = r.amplitude_v;
@@ -195,7 +205,25 @@ nlohmann::json config_to_json(const DaemonConfig& c) {
                 {"sound_speed_mm_per_us", opt(c.water.sound_speed_mm_per_us)},
                 {"tof_offset_us", c.water.tof_offset_us}};
   j["nominal_tool"] = {{"tcp_mm", vec(c.nominal_tool.tcp_mm)}, {"axis", vec(c.nominal_tool.axis)}};
-  j["acquisition"] = {{"points", c.acquisition.points},
+  const auto& f = c.fused;
+  j["fused"] = {{"tof_points", f.tof_points},
+                {"peakups", f.peakups},
+                {"peakup_water_path_mm", opt(f.peakup_water_path_mm)},
+                {"peakup_search_grid", f.peakup_search_grid},
+                {"peakup_search_half_range_deg", f.peakup_search_half_range_deg},
+                {"peakup_grid", f.peakup_grid},
+                {"peakup_half_range_deg", f.peakup_half_range_deg},
+                {"peakup_max_passes", f.peakup_max_passes},
+                {"edge_water_paths_mm", f.edge_water_paths_mm},
+                {"edge_spins_deg", f.edge_spins_deg},
+                {"edge_scan_half_length_mm", f.edge_scan_half_length_mm},
+                {"edge_scan_points", f.edge_scan_points},
+                {"edge_spread_mm", f.edge_spread_mm},
+                {"robot_position_sigma_mm", f.robot_position_sigma_mm},
+                {"robot_orientation_sigma_urad", f.robot_orientation_sigma_urad},
+                {"tof_sigma_us", f.tof_sigma_us}};
+  j["acquisition"] = {{"routine", c.acquisition.routine},
+                      {"points", c.acquisition.points},
                       {"seed", c.acquisition.seed},
                       {"edge_margin_mm", c.acquisition.edge_margin_mm},
                       {"approach_mm", c.acquisition.approach_mm}};
@@ -600,6 +628,13 @@ struct Engine::Worker {
     setup["sound_speed_mm_per_us"] = sound_speed;
     setup["tof_offset_us"] = tof_offset;
     setup["nominal_tool"] = {{"tcp_mm", vec(nominal.tcp_mm)}, {"axis", vec(nominal.axis)}};
+    setup["routine"] = routine;
+    noise_position_mm = cfg.fused.robot_position_sigma_mm;
+    noise_orientation_urad = cfg.fused.robot_orientation_sigma_urad;
+    noise_tof_us = cfg.fused.tof_sigma_us;
+    setup["noise"] = {{"robot_position_sigma_mm", noise_position_mm},
+                      {"robot_orientation_sigma_urad", noise_orientation_urad},
+                      {"tof_sigma_us", noise_tof_us}};
     setup["probe"] = {
         {"frequency_mhz", cfg.probe.frequency_mhz},
         {"element_diameter_mm", cfg.probe.element_diameter_mm},
@@ -616,6 +651,13 @@ struct Engine::Worker {
     tof_offset = setup.at("tof_offset_us").get<double>();
     nominal.tcp_mm = vec3(setup.at("nominal_tool").at("tcp_mm"));
     nominal.axis = vec3(setup.at("nominal_tool").at("axis"));
+    routine = setup.value("routine", std::string("tof"));
+    if (setup.contains("noise")) {
+      const auto& nz = setup.at("noise");
+      noise_position_mm = nz.at("robot_position_sigma_mm").get<double>();
+      noise_orientation_urad = nz.at("robot_orientation_sigma_urad").get<double>();
+      noise_tof_us = nz.at("tof_sigma_us").get<double>();
+    }
   }
 
   core::Board board() const {
@@ -812,7 +854,7 @@ struct Engine::Worker {
   }
 
   void acquire_all() {
-    const int total = static_cast<int>(plan.size());
+    const int total = std::max(static_cast<int>(plan.size()), samples_total);
     std::set<int> have;
     for (const auto& r : records) have.insert(r.point);
     state(RunState::acquiring,
@@ -876,7 +918,9 @@ struct Engine::Worker {
   }
 
   // ---- solve ----
-  proto::ProblemFile problem_file() const {
+  /// The run's problem file: for the fused routine every measured record of every kind and the
+  /// noise model; `tof_only` (and the "tof" routine): the TOF records alone, as the paper's solve.
+  proto::ProblemFile problem_file(bool tof_only = false) const {
     proto::ProblemFile f;
     f.run_id = run_id;
     f.plane = {plane.normal.x(), plane.normal.y(), plane.normal.z(), plane.d};
@@ -884,17 +928,47 @@ struct Engine::Worker {
     f.tof_offset_us = tof_offset;
     f.nominal_tcp_mm = {nominal.tcp_mm.x(), nominal.tcp_mm.y(), nominal.tcp_mm.z()};
     f.nominal_axis = {nominal.axis.x(), nominal.axis.y(), nominal.axis.z()};
+    const bool fused = routine == "fused" && !tof_only;
+    if (fused) {
+      f.robot_position_sigma_mm = noise_position_mm;
+      f.robot_orientation_sigma_urad = noise_orientation_urad;
+      f.tof_sigma_us = noise_tof_us;
+      f.estimator = "fused";
+    }
     std::vector<StoredRecord> sorted = records;
     std::sort(sorted.begin(), sorted.end(),
               [](const auto& a, const auto& b) { return a.point < b.point; });
     for (const auto& r : sorted)
-      if (r.status == "ok") f.records.push_back(to_proto_record(r));
+      if (r.status == "ok" && (fused || r.kind == "tof")) f.records.push_back(to_proto_record(r));
     return f;
+  }
+
+  /// The fused solve of every record, with the TOF-only solve (`baseline`) beside it.
+  json fused_result(json baseline, const json& figure8) {
+    const proto::ProblemFile file = problem_file();
+    auto conv = core::to_fused_problem(file);
+    if (!conv) fail("the fused problem cannot be built: " + conv.error().message());
+    for (const auto& why : conv->rejected) log_run->warn("fused solve: {}", why);
+    auto fr = core::solve_fused(conv->problem);
+    if (!fr)
+      fail("the fused solve failed (" + std::to_string(conv->problem.tof.size()) + " TOF, " +
+           std::to_string(conv->problem.peakups.size()) + " peak-up, " +
+           std::to_string(conv->problem.edges.size()) + " edge records): " + fr.error().message());
+    json j = proto::combined_result_json(core::summarize_fused(*conv, *fr, file), baseline);
+    j["figure8"] = figure8;  // the TOF-only series
+    log_run->info(
+        "fused solve: TCP ({:.4f}, {:.4f}, {:.4f}) mm, σ axial {:.4f} mm lateral ({:.4f}, {:.4f}) "
+        "mm, axis σ {:.4f}° (TOF-only axis σ {:.4f}°)",
+        fr->state.tool.tcp_mm.x(), fr->state.tool.tcp_mm.y(), fr->state.tool.tcp_mm.z(),
+        fr->sigma.tcp_axial_sigma_mm, fr->sigma.tcp_lateral_sigma_mm.x(),
+        fr->sigma.tcp_lateral_sigma_mm.y(), fr->sigma.axis_sigma_deg,
+        baseline.value("axis_sigma_deg", 0.0));
+    return j;
   }
 
   json solve() {
     state(RunState::solving, "solving");
-    const proto::ProblemFile file = problem_file();
+    const proto::ProblemFile file = problem_file(/*tof_only=*/true);
     const core::CalibrationProblem pb = core::to_calibration_problem(file);
     auto res = core::solve_calibration(pb);
     if (!res)
@@ -927,6 +1001,8 @@ struct Engine::Worker {
       no_echo += r.status == "no_echo";
       unreachable += r.status == "unreachable";
     }
+    if (routine == "fused") j = fused_result(std::move(j), f8);
+    else j["estimator"] = "tof_only";
     j["run_id"] = run_id;
     j["points_planned"] = plan.size();
     j["skipped"] = {{"no_echo", no_echo}, {"unreachable", unreachable}};
@@ -1024,10 +1100,291 @@ struct Engine::Worker {
     return v;
   }
 
+  // ---- the fused routine (docs/fused-acquisition.md) ----
+  // Stages after the TOF points: peak-ups at the focus (the beam axis from the echo amplitude),
+  // then scans across two board edges (the lateral TCP), each sample a record of its own kind,
+  // committed the moment it is measured. Every plan is computed from the stored records alone
+  // (the TOF solve, the fits of earlier passes), so a resumed run replans exactly what it would
+  // have done and skips the samples already stored.
+  static constexpr int kPeakupBase = 10000;  // point = base + 1000·site + 100·pass + k
+  static constexpr int kEdgeBase = 20000;    // point = base + 10000·extension + 100·crossing + k
+  static constexpr int kEdgeExtensions = 2;  // a scan that missed the step is extended ≤ this
+
+  std::string routine = "tof";
+  double noise_position_mm = 0.011, noise_orientation_urad = 25.0, noise_tof_us = 0.0003;
+  core::ToolFrame tool_estimate;  // TOF-only, then the peak-ups' axis
+  std::unique_ptr<core::signal::TofEstimator> amp_est;
+  int samples_total = 0;  // STATUS n: TOF points + the planned peak-up and edge samples
+
+  double focus_path_mm() const {
+    return cfg.fused.peakup_water_path_mm.value_or(cfg.probe.focal_length_mm.value_or(
+        0.5 * (cfg.probe.water_path_min_mm + cfg.probe.water_path_max_mm)));
+  }
+  std::vector<double> edge_paths_mm() const {
+    if (!cfg.fused.edge_water_paths_mm.empty()) return cfg.fused.edge_water_paths_mm;
+    const double f = focus_path_mm();
+    return {f, f - 10.0};
+  }
+  int planned_samples() const {
+    const auto& f = cfg.fused;
+    const int peak = f.peakup_search_grid * f.peakup_search_grid +
+                     f.peakups * f.peakup_grid * f.peakup_grid;
+    const int edge = 2 * static_cast<int>(edge_paths_mm().size() * f.edge_spins_deg.size()) *
+                     f.edge_scan_points;
+    return peak + edge;
+  }
+
+  const StoredRecord* find_record(int point) const {
+    for (const auto& r : records)
+      if (r.point == point) return &r;
+    return nullptr;
+  }
+
+  /// One amplitude sample: a single acquisition (no no-echo retries), the gate's envelope peak
+  /// whether or not it rises above the detection margin (off the board it is the noise floor).
+  void measure_amplitude(double water_path_mm, StoredRecord& rec) {
+    if (!amp_est) {
+      core::signal::TofOptions to = tof->options();
+      to.method = core::signal::TofMethod::envelope;
+      amp_est = std::make_unique<core::signal::TofEstimator>(to);
+    }
+    const core::signal::Gate g = gate_for(water_path_mm);
+    core::signal::AScan scan = acquire_covering(g);
+    core::signal::TofOptions to = amp_est->options();
+    to.gate = core::signal::Gate{std::max(g.start_us, scan.t0_us), std::min(g.end_us, scan.end_us())};
+    amp_est->set_options(to);
+    auto r = amp_est->estimate(scan);
+    if (!r) fail("amplitude estimation failed: " + r.error().message());
+    rec.amplitude_v = r->envelope_peak_v;
+    rec.tof_us = r->echo ? r->tof_us : 0.0;
+    rec.snr_db = r->snr_db;
+    rec.attempts = 1;
+  }
+
+  /// Moves to a sample pose, measures, commits (resumed runs: the stored sample is used).
+  void take_sample(int point, const core::PlannedPose& pp, const char* kind, int group, int edge,
+                   double water_path_mm, const std::string& what) {
+    if (find_record(point)) return;
+    check_abort();
+    const auto t_start = Clock::now();
+    e.set_status([&](StatusSnapshot& s) {
+      s.current_point = point;
+      s.phase = what;
+    });
+    bool unreachable = false;
+    const drivers::RobotStatus st = move_or_skip(pp.flange, &unreachable);
+    StoredRecord rec;
+    rec.run_id = run_id;
+    rec.point = point;
+    rec.kind = kind;
+    rec.group = group;
+    rec.edge = edge;
+    if (unreachable) {
+      rec.status = "unreachable";
+      rec.flange = pp.flange;
+      rec.attempts = 0;
+      log_run->warn("{} sample {}: the controller refused the pose; skipped", kind, point);
+    } else {
+      settle();
+      measure_amplitude(water_path_mm, rec);
+      rec.flange = st.flange;
+      rec.joints_deg = st.joints_deg;
+      rec.status = "ok";
+    }
+    rec.time = utc_now_iso();
+    records.push_back(rec);
+    trouble_since.reset();
+    point_seconds.push_back(seconds_between(t_start, Clock::now()));
+    const int done = static_cast<int>(records.size());
+    samples_total = std::max(samples_total, done);
+    commit(rec, point_publication(rec, done, samples_total));
+  }
+
+  /// The measured samples of one group of a kind (ok records, by point).
+  void group_samples(const std::string& kind, int group, std::vector<core::Transform>& poses,
+                     std::vector<double>& amplitudes) const {
+    poses.clear();
+    amplitudes.clear();
+    std::vector<const StoredRecord*> rs;
+    for (const auto& r : records)
+      if (r.kind == kind && r.group == group && r.status == "ok") rs.push_back(&r);
+    std::sort(rs.begin(), rs.end(), [](auto* a, auto* b) { return a->point < b->point; });
+    for (const auto* r : rs) {
+      poses.push_back(core::to_transform(r->flange));
+      amplitudes.push_back(r->amplitude_v);
+    }
+  }
+
+  /// The first tool of the fused routine: the exact TOF-only solve of the TOF records.
+  void tof_tool() {
+    proto::ProblemFile f = problem_file(/*tof_only=*/true);
+    const core::CalibrationProblem pb = core::to_calibration_problem(f);
+    core::SolveOptions quick;
+    quick.run_slsqp = false;
+    auto r = core::solve_calibration(pb, quick);
+    if (!r)
+      fail("the TOF-only solve of " + std::to_string(pb.records.size()) +
+           " records failed: " + r.error().message() + "; the peak-ups need its tool");
+    tool_estimate = r->tool;
+    log_run->info("TOF-only tool from {} records: TCP ({:.3f}, {:.3f}, {:.3f}) mm, axis σ {:.3f}°",
+                  r->points_used, r->tool.tcp_mm.x(), r->tool.tcp_mm.y(), r->tool.tcp_mm.z(),
+                  r->uncertainty.axis_sigma_deg);
+  }
+
+  void peakup_stage() {
+    const auto& f = cfg.fused;
+    core::PeakupPlanOptions po;
+    po.peakups = f.peakups;
+    po.water_path_mm = focus_path_mm();
+    po.seed = cfg.acquisition.seed + 2;
+    auto sites = core::plan_peakup_sites(board(), nominal, opt.model, po);
+    if (!sites)
+      fail("planning " + std::to_string(f.peakups) + " peak-ups at " +
+           std::to_string(po.water_path_mm) + " mm failed: " + sites.error().message() +
+           " (check plane.board_*, fused.peakup_water_path_mm, the robot's reach)");
+    std::vector<Eigen::Vector3d> axes;
+    const Eigen::Vector3d minus_n = -plane.normal;
+    for (const auto& site : *sites) {
+      std::optional<Eigen::Vector3d> site_axis;
+      for (int pass = 0; pass < f.peakup_max_passes; ++pass) {
+        const bool search = site.index == 0 && pass == 0;
+        const int grid = search ? f.peakup_search_grid : f.peakup_grid;
+        const double half = search ? f.peakup_search_half_range_deg : f.peakup_half_range_deg;
+        auto pp = core::plan_peakup_pass(board(), site, tool_estimate, nominal, {0.0, 0.0}, half,
+                                         grid, opt.model, po);
+        if (!pp) {
+          log_run->warn("peak-up {}: pass {} cannot be planned ({}); site skipped", site.index,
+                        pass + 1, pp.error().message());
+          break;
+        }
+        const int n = static_cast<int>(pp->poses.size());
+        for (int k = 0; k < n; ++k)
+          take_sample(kPeakupBase + 1000 * site.index + 100 * pass + k,
+                      pp->poses[static_cast<std::size_t>(k)], "peakup", site.index, -1,
+                      site.water_path_mm,
+                      "peak-up " + std::to_string(site.index + 1) + "/" +
+                          std::to_string(sites->size()) + " pass " + std::to_string(pass + 1) +
+                          ": " + std::to_string(k + 1) + "/" + std::to_string(n));
+        std::vector<core::Transform> poses;
+        std::vector<double> amps;
+        group_samples("peakup", site.index, poses, amps);
+        auto fit = core::fit_peakup_group(poses, amps, plane.normal);
+        Eigen::Vector3d a;
+        bool centred = false;
+        if (fit) {
+          a = (fit->record.base_T_flange.linear().transpose() * minus_n).normalized();
+          const double moved = std::atan2(a.cross(tool_estimate.axis).norm(),
+                                          a.dot(tool_estimate.axis)) * core::kRadToDeg;
+          centred = moved <= 0.5 * half && !search;
+          site_axis = a;
+          log_run->info("peak-up {} pass {}: peak {:.4f}° from the pass centre (σ {:.4f}°), {} "
+                        "samples{}",
+                        site.index, pass + 1, moved,
+                        std::sqrt(fit->fit.covariance_rad2.trace()) * core::kRadToDeg,
+                        fit->samples, centred ? "" : "; another pass centred on it");
+        } else {
+          // No peak bracketed: centre the next pass on the strongest sample.
+          const auto best = std::max_element(amps.begin(), amps.end()) - amps.begin();
+          if (amps.empty()) break;
+          a = (poses[static_cast<std::size_t>(best)].linear().transpose() * minus_n).normalized();
+          log_run->warn("peak-up {} pass {}: no peak fitted ({}); recentring on the strongest "
+                        "sample",
+                        site.index, pass + 1, fit.error().message());
+        }
+        tool_estimate.axis = a;
+        if (centred) break;
+      }
+      if (site_axis) axes.push_back(*site_axis);
+      if (!axes.empty()) {
+        Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+        for (const auto& v : axes) mean += v;
+        tool_estimate.axis = mean.normalized();
+      }
+    }
+    if (axes.empty()) fail("no peak-up gave a peak; check the probe's focus and the board");
+  }
+
+  void edge_stage() {
+    const auto& f = cfg.fused;
+    core::EdgeScanOptions eo;
+    eo.water_paths_mm = edge_paths_mm();
+    eo.spins_deg = f.edge_spins_deg;
+    eo.half_length_mm = f.edge_scan_half_length_mm;
+    eo.points = f.edge_scan_points;
+    eo.along_edge_spread_mm = f.edge_spread_mm;
+    auto scans = core::plan_edge_scans(board(), tool_estimate, nominal, opt.model, eo);
+    if (!scans)
+      fail("planning the edge scans failed: " + scans.error().message() +
+           " (check plane.board_*, fused.edge_water_paths_mm, the robot's reach)");
+    for (const auto& sc : *scans) {
+      const int n = static_cast<int>(sc.poses.size());
+      const std::string name = "edge crossing " + std::to_string(sc.index + 1) + "/" +
+                               std::to_string(scans->size());
+      for (int k = 0; k < n; ++k)
+        take_sample(kEdgeBase + 100 * sc.index + k, sc.poses[static_cast<std::size_t>(k)], "edge",
+                    sc.index, static_cast<int>(sc.edge), sc.water_path_mm,
+                    name + ": " + std::to_string(k + 1) + "/" + std::to_string(n));
+      // A scan that missed the step (the tool's lateral error exceeded its half-length) is
+      // extended: every sample with an echo means the edge lies further out, none inward.
+      double shift = 0;
+      for (int extra = 1; extra <= kEdgeExtensions; ++extra) {
+        std::vector<core::Transform> poses;
+        std::vector<double> amps;
+        group_samples("edge", sc.index, poses, amps);
+        auto fit = core::fit_edge_group(poses, amps, sc.edge);
+        if (fit) {
+          log_run->debug("{} (edge {}, spin {:.0f}°, {:.0f} mm): width {:.3f} mm, σ {:.4f} mm",
+                         name, sc.edge, sc.spin_deg, sc.water_path_mm, fit->fit.width_mm,
+                         fit->fit.crossing_sigma_mm);
+          break;
+        }
+        int echoes = 0, total = 0;
+        for (const auto& r : records)
+          if (r.kind == "edge" && r.group == sc.index && r.status == "ok") {
+            ++total;
+            echoes += r.tof_us > 0;
+          }
+        if (total == 0) break;
+        const double span = sc.positions_mm.back() - sc.positions_mm.front();
+        if (echoes == total)
+          shift += 0.8 * span;
+        else if (echoes == 0)
+          shift -= 0.8 * span;
+        else {
+          log_run->warn("{} (edge {}): no crossing fitted ({}); the solve leaves it out", name,
+                        sc.edge, fit.error().message());
+          break;
+        }
+        log_run->info("{} (edge {}): the step is outside the scan; extending it by {:+.2f} mm",
+                      name, sc.edge, shift);
+        for (int k = 0; k < n; ++k) {
+          core::PlannedPose pp;
+          pp.flange = core::to_staubli(core::edge_scan_pose(
+              sc.start, sc.direction, sc.positions_mm[static_cast<std::size_t>(k)] + shift));
+          take_sample(kEdgeBase + 10000 * extra + 100 * sc.index + k, pp, "edge", sc.index,
+                      static_cast<int>(sc.edge), sc.water_path_mm,
+                      name + " (extended): " + std::to_string(k + 1) + "/" + std::to_string(n));
+        }
+      }
+    }
+  }
+
+  void fused_stages() {
+    tof_tool();
+    state(RunState::acquiring, "peak-ups");
+    peakup_stage();
+    state(RunState::acquiring, "edge scans");
+    edge_stage();
+    wait_commit();
+    bool unreachable = false;
+    move_or_skip(retract.flange, &unreachable);
+  }
+
   // ---- a run, start to end ----
   void run(const std::string& id, bool resume) {
     run_id = id;
     trouble_since.reset();
+    samples_total = 0;
     records.clear();
     point_seconds.clear();
     e.abort_ = false;
@@ -1037,6 +1394,9 @@ struct Engine::Worker {
       log_run->info("run {}: {}", id, resume ? "resuming" : "starting");
       auto row = e.store_->run(id);
       if (!row) fail("store: " + e.store_->last_error());
+      routine = row->config.contains("acquisition")
+                    ? row->config["acquisition"].value("routine", std::string("tof"))
+                    : std::string("tof");
       prepare_devices();
       if (resume && !row->plan.is_null() && row->plan.contains("points")) {
         load_setup(row->setup);
@@ -1047,10 +1407,17 @@ struct Engine::Worker {
         json setup;
         prepare_setup(setup);
         const json plan_json = make_plan(row->points_total);
-        if (auto w = e.store_->set_plan(id, setup, plan_json, static_cast<int>(plan.size())); !w)
+        samples_total =
+            static_cast<int>(plan.size()) + (routine == "fused" ? planned_samples() : 0);
+        if (auto w = e.store_->set_plan(id, setup, plan_json, samples_total); !w)
           fail("store: " + e.store_->last_error());
       }
+      samples_total = std::max(samples_total, row->points_total);
       acquire_all();
+      if (routine == "fused") {
+        auto stored = e.store_->result(id);
+        if (!(resume && stored && *stored && (**stored).contains("figure8"))) fused_stages();
+      }
       json result;
       auto stored = e.store_->result(id);
       if (resume && stored && *stored && (**stored).contains("figure8"))
@@ -1207,7 +1574,12 @@ StatusSnapshot Engine::status() const {
 }
 
 std::expected<std::string, CommandError> Engine::start(const StartOptions& o) {
-  const int n = o.points.value_or(config_.acquisition.points);
+  const std::string routine = o.routine.value_or(config_.acquisition.routine);
+  if (routine != "fused" && routine != "tof")
+    return std::unexpected(
+        CommandError{"bad_argument", "routine must be fused or tof, not '" + routine + "'"});
+  const int n = o.points.value_or(routine == "fused" ? config_.fused.tof_points
+                                                     : config_.acquisition.points);
   if (n < 6 || n > 10000)
     return std::unexpected(CommandError{"bad_argument",
                                         "points must be 6..10000 (the solver "
@@ -1228,6 +1600,7 @@ std::expected<std::string, CommandError> Engine::start(const StartOptions& o) {
   row.created = row.updated = utc_now_iso();
   row.points_total = n;
   row.config = config_to_json(config_);
+  row.config["acquisition"]["routine"] = routine;  // what this run does (START may choose)
   row.setup = json::object();
   row.plan = json::object();
   if (auto w = store_->create_run(row); !w)

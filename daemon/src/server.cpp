@@ -311,8 +311,13 @@ struct Session : std::enable_shared_from_this<Session> {
         if (!only(r, {}, 0)) return;
         send(line::format_ok(to_json(svc.status()).dump()));
       } else if (r.verb == "START") {
-        if (!only(r, {"points"}, 0)) return;
+        if (!only(r, {"points", "routine"}, 0)) return;
         StartOptions o;
+        if (auto rt = r.get("routine")) {
+          if (*rt != "fused" && *rt != "tof")
+            return bad_argument("routine must be fused or tof, not '" + std::string(*rt) + "'");
+          o.routine = std::string(*rt);
+        }
         if (auto p = r.get("points")) {
           const auto n = parse_int(*p, 10, 100000);
           if (!n)

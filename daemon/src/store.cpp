@@ -47,6 +47,17 @@ class Stmt {
     sqlite3_bind_int(s_, i, v);
     return *this;
   }
+  /// NULL for a negative value (an absent group or edge).
+  Stmt& bind_index(int i, int v) {
+    if (v < 0)
+      sqlite3_bind_null(s_, i);
+    else
+      sqlite3_bind_int(s_, i, v);
+    return *this;
+  }
+  int index(int c) const {
+    return sqlite3_column_type(s_, c) == SQLITE_NULL ? -1 : sqlite3_column_int(s_, c);
+  }
   int step() { return sqlite3_step(s_); }
   std::string text(int c) const {
     const auto* t = sqlite3_column_text(s_, c);
@@ -70,7 +81,7 @@ CREATE TABLE IF NOT EXISTS records (
   x_mm REAL, y_mm REAL, z_mm REAL, rx_deg REAL, ry_deg REAL, rz_deg REAL,
   j1_deg REAL, j2_deg REAL, j3_deg REAL, j4_deg REAL, j5_deg REAL, j6_deg REAL,
   tof_us REAL, amplitude_v REAL, snr_db REAL, status TEXT NOT NULL, attempts INTEGER NOT NULL,
-  time TEXT NOT NULL, UNIQUE(run_id, point));
+  time TEXT NOT NULL, grp INTEGER, edge INTEGER, UNIQUE(run_id, point));
 CREATE TABLE IF NOT EXISTS results (
   run_id TEXT PRIMARY KEY REFERENCES runs(id), result TEXT NOT NULL, created TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS verification (
@@ -170,6 +181,17 @@ std::expected<std::unique_ptr<Store>, std::error_code> Store::open(
        {"PRAGMA journal_mode=WAL;", "PRAGMA synchronous=FULL;", "PRAGMA foreign_keys=ON;"})
     if (auto r = s->exec(pragma); !r) return bail(r.error());
   if (auto r = s->exec(kSchema); !r) return bail(r.error());
+  // Stores made before the fused routine have no group/edge columns: add them (NULL = none).
+  {
+    bool has_grp = false;
+    Stmt info(s->db_, "PRAGMA table_info(records)");
+    while (info.ok() && info.step() == SQLITE_ROW) has_grp = has_grp || info.text(1) == "grp";
+    if (!has_grp) {
+      if (auto r = s->exec("ALTER TABLE records ADD COLUMN grp INTEGER"); !r) return bail(r.error());
+      if (auto r = s->exec("ALTER TABLE records ADD COLUMN edge INTEGER"); !r)
+        return bail(r.error());
+    }
+  }
   {
     Stmt q(s->db_, "SELECT id, state FROM runs");
     if (!q.ok()) return bail(s->fail(store_errc::sql_error, "list runs"));
@@ -253,15 +275,15 @@ std::expected<void, std::error_code> Store::insert_record(const StoredRecord& r)
   Stmt s(db_,
          "INSERT INTO records (run_id, point, kind, x_mm, y_mm, z_mm, rx_deg, ry_deg, rz_deg, "
          "j1_deg, j2_deg, j3_deg, j4_deg, j5_deg, j6_deg, tof_us, amplitude_v, snr_db, status, "
-         "attempts, time) VALUES (?1,?2,?3,?4,?5,?6,?7,?8,?9,?10,?11,?12,?13,?14,?15,?16,?17,?18,"
-         "?19,?20,?21)");
+         "attempts, time, grp, edge) VALUES (?1,?2,?3,?4,?5,?6,?7,?8,?9,?10,?11,?12,?13,?14,?15,?16,"
+         "?17,?18,?19,?20,?21,?22,?23)");
   if (!s.ok()) return std::unexpected(fail(store_errc::sql_error, "prepare insert_record"));
   s.bind(1, r.run_id).bind(2, r.point).bind(3, r.kind);
   s.bind(4, r.flange.x_mm).bind(5, r.flange.y_mm).bind(6, r.flange.z_mm);
   s.bind(7, r.flange.rx_deg).bind(8, r.flange.ry_deg).bind(9, r.flange.rz_deg);
   for (int k = 0; k < 6; ++k) s.bind(10 + k, r.joints_deg[static_cast<std::size_t>(k)]);
   s.bind(16, r.tof_us).bind(17, r.amplitude_v).bind(18, r.snr_db).bind(19, r.status);
-  s.bind(20, r.attempts).bind(21, r.time);
+  s.bind(20, r.attempts).bind(21, r.time).bind_index(22, r.group).bind_index(23, r.edge);
   const int rc = s.step();
   if (rc == SQLITE_CONSTRAINT)
     return std::unexpected(
@@ -277,7 +299,8 @@ std::expected<std::vector<StoredRecord>, std::error_code> Store::records(
   std::lock_guard lock(mutex_);
   Stmt s(db_,
          "SELECT point, kind, x_mm, y_mm, z_mm, rx_deg, ry_deg, rz_deg, j1_deg, j2_deg, j3_deg, "
-         "j4_deg, j5_deg, j6_deg, tof_us, amplitude_v, snr_db, status, attempts, time FROM records "
+         "j4_deg, j5_deg, j6_deg, tof_us, amplitude_v, snr_db, status, attempts, time, grp, edge "
+         "FROM records "
          "WHERE run_id = ?1 ORDER BY point");
   if (!s.ok()) return std::unexpected(fail(store_errc::sql_error, "prepare records"));
   s.bind(1, id);
@@ -295,6 +318,8 @@ std::expected<std::vector<StoredRecord>, std::error_code> Store::records(
     r.status = s.text(17);
     r.attempts = s.integer(18);
     r.time = s.text(19);
+    r.group = s.index(20);
+    r.edge = s.index(21);
     out.push_back(r);
   }
   return out;

@@ -99,6 +99,9 @@ class DaemonE2E : public ::testing::Test {
     cfg = set_key(cfg, "store", "database", quoted(dir / "tfcal.db"));
     cfg = set_key(cfg, "server", "port", "0");
     cfg = set_key(cfg, "verify", "points", "5");
+    // These tests are about the protocol, crashes and restarts, on the paper's TOF routine; the
+    // fused routine's run is tested in-process (test_engine.cpp) and by scripts/run-example.sh.
+    cfg = set_key(cfg, "acquisition", "routine", "\"tof\"");
     std::ofstream(dir / "tfcald.toml") << cfg;
     start_daemon();
   }

@@ -104,6 +104,7 @@ daemon::DaemonConfig config_for(const Cell& cell, const std::string& dir, int po
   c.digitizer.averages = 4;
   c.plane.plane = core::Plane{{0, 0, 1}, 600};
   c.water.temperature_c = 20;
+  c.acquisition.routine = "tof";  // the fault tests run the paper's routine; fused: its own tests
   c.acquisition.points = points;
   c.verify.points = 4;
   c.store.database = dir + "/tfcal.db";
@@ -191,6 +192,69 @@ TEST(Engine, PerfectKinematicsRunIsUnbiased) {
   auto res = engine.result(*id);
   ASSERT_TRUE(res);
   check_tool(*res, cell.wc.true_tool, {0.01, 0.01, 0.01}, 0.01);
+}
+
+/// Angle between two directions [deg].
+double angle_deg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::atan2(a.cross(b).norm(), a.dot(b)) * core::kRadToDeg;
+}
+Eigen::Vector3d vec3_of(const json& v) {
+  return {v.at(0).get<double>(), v.at(1).get<double>(), v.at(2).get<double>()};
+}
+
+TEST(Engine, TheFusedRoutineFindsTheWholeToolWhereTofAloneCannot) {
+  // The default routine on the paper's focused probe (25 MHz, 6.35 mm, F = 133 mm), an arm
+  // without D–H errors (repeatability 0.011 mm / 25 µrad per move), 1 % shot-to-shot amplitude
+  // jitter. Issue 10's targets (1σ): axis ≤ 0.01°, lateral TCP ≤ 0.05 mm, axial ≤ 0.02 mm; the
+  // bounds below are 3× those, while the TOF-only solve of the same run's 30 TOF records has
+  // σ ≈ 0.5° / 0.6 mm (docs/accuracy.md): a fused estimator that regressed to TOF-only accuracy
+  // fails here with near certainty.
+  Cell cell([](sim::WorldConfig& w) {
+    w.arm.dh_length_sigma_mm = 0;
+    w.arm.dh_angle_sigma_deg = 0;
+  });
+  const TempDir temp("fused");
+  const std::string& dir = temp.path;
+  auto cfg = config_for(cell, dir);
+  cfg.acquisition.routine = "fused";
+  cfg.verify.points = 4;
+  daemon::Engine engine(cfg, fast_options());
+  auto id = engine.start({});
+  ASSERT_TRUE(id);
+  const auto s = wait_for(engine, [](const auto& st) { return terminal(st.state); }, 600s);
+  ASSERT_EQ(s.state, daemon::RunState::done) << s.last_error;
+  auto res = engine.result(*id);
+  ASSERT_TRUE(res);
+  const json& r = *res;
+  ASSERT_EQ(r.value("estimator", ""), "fused");
+  ASSERT_TRUE(r.contains("baseline_tof_only"));
+  const core::ToolFrame& truth = cell.wc.true_tool;
+  const Eigen::Vector3d a_true = truth.axis.normalized();
+  const Eigen::Vector3d tcp = vec3_of(r.at("tcp_mm")), axis = vec3_of(r.at("axis")).normalized();
+  const Eigen::Vector3d err = tcp - truth.tcp_mm;
+  const double axial = a_true.dot(err);
+  const double lateral = (err - axial * a_true).norm();
+  EXPECT_LT(angle_deg(axis, a_true), 0.03);
+  EXPECT_LT(lateral, 0.15);
+  EXPECT_LT(std::abs(axial), 0.06);
+  // Its σ are honest: the truth within 4σ of each reported quantity.
+  EXPECT_LT(angle_deg(axis, a_true), 4 * r.at("axis_sigma_deg").get<double>() + 1e-4);
+  for (int i = 0; i < 3; ++i)
+    EXPECT_LT(std::abs(err(i)), 4 * r.at("tcp_sigma_mm").at(i).get<double>() + 1e-4) << i;
+  // Far better than the TOF-only solve of the same run, which is reported beside it.
+  const json& b = r.at("baseline_tof_only");
+  EXPECT_GT(b.at("axis_sigma_deg").get<double>(), 10 * r.at("axis_sigma_deg").get<double>());
+  // Every kind was measured and stored.
+  auto recs = engine.records(*id);
+  ASSERT_TRUE(recs);
+  std::map<std::string, int> kinds;
+  for (const auto& rec : recs->at("records")) ++kinds[rec.at("kind").get<std::string>()];
+  EXPECT_EQ(kinds["tof"], 30);
+  EXPECT_GE(kinds["peakup"], 4 * 25);
+  EXPECT_GE(kinds["edge"], 16 * 15);
+  // The verification aims the fused tool at the focus: it beats the nominal tool there.
+  ASSERT_TRUE(r.contains("verification"));
+  EXPECT_GT(r.at("verification").value("gain_db_mean", -99.0), 0.0);
 }
 
 TEST(Engine, FullRunFindsTheHiddenToolAndStoresEverything) {

@@ -10,6 +10,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "tfcal/core/calibration.hpp"
 #include "tfcal/core/plane.hpp"
@@ -79,11 +80,35 @@ struct WaterSection {
   double tof_offset_us = 0.0;                    ///< t0 subtracted from every TOF
 };
 
+/// The calibration routine: "fused" (TOF on the plane + amplitude peak-ups + board-edge crossings,
+/// one joint estimator; docs/fused-acquisition.md) or "tof" (the seed paper's TOF-only routine).
 struct AcquisitionSection {
-  int points = 100;
+  std::string routine = "fused";
+  int points = 100;  ///< TOF points of the "tof" routine (the "fused" one uses fused.tof_points)
   std::uint64_t seed = 1;
   double edge_margin_mm = 20.0;   ///< incidence points this far inside the board outline
   double approach_mm = 50.0;      ///< approach/retract height above the first/last point
+};
+
+/// The fused routine's stages (docs/fused-acquisition.md). Peak-up and edge samples are single
+/// acquisitions (no no-echo retries: an edge scan's off-board samples have no echo by design).
+struct FusedSection {
+  int tof_points = 30;                 ///< TOF-on-plane records (the axial TCP, the first tool)
+  int peakups = 4;                     ///< peak-up sites, spins k·360/peakups about the beam
+  std::optional<double> peakup_water_path_mm;  ///< default: the focal length (flat: range mid)
+  int peakup_search_grid = 7;          ///< the first site's search pass: grid × grid tilts …
+  double peakup_search_half_range_deg = 1.5;  ///< … over ±this
+  int peakup_grid = 5;                 ///< every site's fine pass
+  double peakup_half_range_deg = 0.6;
+  int peakup_max_passes = 3;           ///< per site (a pass whose peak is off-centre is redone)
+  std::vector<double> edge_water_paths_mm;  ///< default: focus and focus − 10 mm
+  std::vector<double> edge_spins_deg{0, 90, 180, 270};
+  double edge_scan_half_length_mm = 2.5;
+  int edge_scan_points = 21;
+  double edge_spread_mm = 40.0;        ///< crossings of one edge spread over ±this along it
+  double robot_position_sigma_mm = 0.011;    ///< the noise model of the joint estimator
+  double robot_orientation_sigma_urad = 25.0;
+  double tof_sigma_us = 0.0003;
 };
 
 struct VerifySection {
@@ -119,6 +144,7 @@ struct DaemonConfig {
   WaterSection water;
   core::ToolFrame nominal_tool{{0, 0, 180}, {0, 0, 1}};
   AcquisitionSection acquisition;
+  FusedSection fused;
   VerifySection verify;
   StoreSection store;
   ServerSection server;

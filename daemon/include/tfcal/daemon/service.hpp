@@ -62,7 +62,9 @@ struct CommandError {
 };
 
 struct StartOptions {
-  std::optional<int> points;  ///< default: the config's acquisition.points
+  /// TOF points; default: acquisition.points ("tof") or fused.tof_points ("fused").
+  std::optional<int> points;
+  std::optional<std::string> routine;  ///< "fused" or "tof"; default: acquisition.routine
   std::string origin = "protocol";  ///< "protocol", "pendant", …
 };
 

@@ -47,7 +47,9 @@ struct RunRow {
 struct StoredRecord {
   std::string run_id;
   int point = 0;
-  std::string kind = "tof";
+  std::string kind = "tof";  ///< "tof", "peakup", "edge" (proto::RecordKind)
+  int group = -1;            ///< peak-up site / edge crossing number; −1 for TOF records
+  int edge = -1;             ///< board edge index of an edge record; −1 otherwise
   core::StaubliPose flange;  ///< as the controller reported it after the move
   std::array<double, 6> joints_deg{};
   double tof_us = 0, amplitude_v = 0, snr_db = 0;
