@@ -50,6 +50,16 @@ std::expected<std::array<double, N>, ParseError> parse_list(std::string_view v, 
 
 }  // namespace
 
+std::string_view to_string(Estimator e) {
+  return e == Estimator::fused ? "fused" : "tof_only";
+}
+
+std::optional<Estimator> parse_estimator(std::string_view s) {
+  if (s == "fused") return Estimator::fused;
+  if (s == "tof_only") return Estimator::tof_only;
+  return std::nullopt;
+}
+
 std::string format_problem(const ProblemFile& p) {
   std::string s;
   s += "# tfcal calibration problem (docs/problem-format.md); replay: tfcal solve --problem FILE\n";
@@ -60,6 +70,12 @@ std::string format_problem(const ProblemFile& p) {
   s += "tof_offset_us = " + num(p.tof_offset_us) + "\n";
   s += "nominal_tcp_mm = " + list(p.nominal_tcp_mm) + "\n";
   s += "nominal_axis = " + list(p.nominal_axis) + "\n";
+  if (p.robot_position_sigma_mm)
+    s += "robot_position_sigma_mm = " + num(*p.robot_position_sigma_mm) + "\n";
+  if (p.robot_orientation_sigma_urad)
+    s += "robot_orientation_sigma_urad = " + num(*p.robot_orientation_sigma_urad) + "\n";
+  if (p.tof_sigma_us) s += "tof_sigma_us = " + num(*p.tof_sigma_us) + "\n";
+  if (p.estimator) s += "estimator = " + std::string(to_string(*p.estimator)) + "\n";
   s += "[records]\n";
   s += format_records_csv(p.records);
   return s;
@@ -95,12 +111,25 @@ std::expected<ProblemFile, ParseError> parse_problem(std::string_view text) {
       out = *v;
       return std::nullopt;
     };
+    // A non-negative σ (0 allowed: a noise-free model).
+    const auto sigma = [&](std::optional<double>& out) -> std::optional<ParseError> {
+      double v = 0;
+      if (auto e = scalar(v)) return e;
+      if (v < 0) return ParseError{line_no, key, "a sigma must be >= 0"};
+      out = v;
+      return std::nullopt;
+    };
     std::optional<ParseError> err;
     if (key == "format") {
-      if (value != "tfcal-problem " + std::to_string(kProblemFormatVersion))
-        err = ParseError{line_no, key,
-                         "expected 'tfcal-problem " + std::to_string(kProblemFormatVersion) +
-                             "', found '" + std::string(value) + "'"};
+      bool known = false;
+      for (int v = kProblemFormatOldestVersion; v <= kProblemFormatVersion; ++v)
+        known = known || value == "tfcal-problem " + std::to_string(v);
+      if (!known)
+        err = ParseError{
+            line_no, key,
+            "expected 'tfcal-problem N' with N = " + std::to_string(kProblemFormatOldestVersion) +
+                ".." + std::to_string(kProblemFormatVersion) + ", found '" + std::string(value) +
+                "'"};
     } else if (key == "run_id") {
       p.run_id = value;
     } else if (key == "plane") {
@@ -119,6 +148,17 @@ std::expected<ProblemFile, ParseError> parse_problem(std::string_view text) {
       auto v = parse_list<3>(value, line_no, key);
       if (!v) return std::unexpected(v.error());
       p.nominal_axis = *v;
+    } else if (key == "robot_position_sigma_mm") {
+      err = sigma(p.robot_position_sigma_mm);
+    } else if (key == "robot_orientation_sigma_urad") {
+      err = sigma(p.robot_orientation_sigma_urad);
+    } else if (key == "tof_sigma_us") {
+      err = sigma(p.tof_sigma_us);
+    } else if (key == "estimator") {
+      p.estimator = parse_estimator(value);
+      if (!p.estimator)
+        err = ParseError{line_no, key,
+                         "expected 'fused' or 'tof_only', found '" + std::string(value) + "'"};
     } else {
       err = ParseError{line_no, key, "unknown key"};
     }

@@ -43,7 +43,40 @@ std::string format_double(double v) {
   return ec == std::errc{} ? std::string(buf, end) : std::string("nan");
 }
 
+// An integer field; empty = absent when `allow_empty`.
+std::expected<std::optional<long long>, ParseError> parse_integer(const std::string& f,
+                                                                  std::size_t line,
+                                                                  const std::string& column,
+                                                                  bool allow_empty) {
+  if (f.empty() && allow_empty) return std::optional<long long>{};
+  long long p = 0;
+  std::string_view s = f;
+  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
+  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), p);
+  if (s.empty() || ec != std::errc{} || end != s.data() + s.size())
+    return std::unexpected(ParseError{line, column, "not an integer: '" + f + "'"});
+  return std::optional<long long>{p};
+}
+
 }  // namespace
+
+std::string_view to_string(RecordKind k) {
+  switch (k) {
+    case RecordKind::tof:
+      return "tof";
+    case RecordKind::peakup:
+      return "peakup";
+    case RecordKind::edge:
+      return "edge";
+  }
+  return "tof";
+}
+
+std::optional<RecordKind> parse_record_kind(std::string_view s) {
+  for (RecordKind k : {RecordKind::tof, RecordKind::peakup, RecordKind::edge})
+    if (s == to_string(k)) return k;
+  return std::nullopt;
+}
 
 std::string ParseError::to_string() const {
   std::string s;
@@ -138,7 +171,7 @@ std::expected<std::vector<Record>, ParseError> parse_records_csv(std::string_vie
         std::find(required_columns().begin(), required_columns().end(), h) !=
             required_columns().end() ||
         std::find(kJointColumns.begin(), kJointColumns.end(), h) != kJointColumns.end() ||
-        h == "point" || h == "time";
+        h == "point" || h == "time" || h == "kind" || h == "group" || h == "edge";
     if (!known) return std::unexpected(ParseError{0, h, "unknown column in the header"});
     if (!col.emplace(h, i).second)
       return std::unexpected(ParseError{0, h, "column appears twice in the header"});
@@ -185,6 +218,32 @@ std::expected<std::vector<Record>, ParseError> parse_records_csv(std::string_vie
       rec.point = p;
     }
     if (col.contains("time")) rec.time = row[col.at("time")];
+    if (col.contains("kind")) {
+      const std::string& f = row[col.at("kind")];
+      if (!f.empty()) {
+        const auto k = parse_record_kind(f);
+        if (!k)
+          return std::unexpected(
+              ParseError{line, "kind", "unknown record kind '" + f + "' (tof, peakup, edge)"});
+        rec.kind = *k;
+      }
+    }
+    for (const char* name : {"group", "edge"}) {
+      if (!col.contains(name)) continue;
+      auto v = parse_integer(row[col.at(name)], line, name, true);
+      if (!v) return std::unexpected(v.error());
+      (std::string_view(name) == "group" ? rec.group : rec.edge) = *v;
+    }
+    const std::string kind(to_string(rec.kind));
+    if (rec.kind != RecordKind::tof && !rec.group)
+      return std::unexpected(ParseError{line, "group", "a " + kind + " record needs a group"});
+    if (rec.kind == RecordKind::edge && !rec.edge)
+      return std::unexpected(ParseError{line, "edge", "an edge record needs the board edge index"});
+    if (rec.kind != RecordKind::edge && rec.edge)
+      return std::unexpected(
+          ParseError{line, "edge", "only an edge record has an edge index (this is " + kind + ")"});
+    if (rec.edge && *rec.edge < 0)
+      return std::unexpected(ParseError{line, "edge", "the board edge index must be >= 0"});
     out.push_back(std::move(rec));
   }
   return out;
@@ -198,12 +257,21 @@ std::string format_records_csv(const std::vector<Record>& records) {
                                  [](const Record& r) { return r.point.has_value(); });
   const bool time = std::any_of(records.begin(), records.end(),
                                 [](const Record& r) { return r.time.has_value(); });
+  const bool kind = std::any_of(records.begin(), records.end(),
+                                [](const Record& r) { return r.kind != RecordKind::tof; });
+  const bool group = std::any_of(records.begin(), records.end(),
+                                 [](const Record& r) { return r.group.has_value(); });
+  const bool edge = std::any_of(records.begin(), records.end(),
+                                [](const Record& r) { return r.edge.has_value(); });
   std::string out;
   if (point) out += "point,";
   out += "x_mm,y_mm,z_mm,rx_deg,ry_deg,rz_deg,tof_us,amplitude";
   if (joints)
     for (const auto& j : kJointColumns) out += "," + j;
   if (time) out += ",time";
+  if (kind) out += ",kind";
+  if (group) out += ",group";
+  if (edge) out += ",edge";
   out += '\n';
   for (const auto& r : records) {
     if (point) out += (r.point ? std::to_string(*r.point) : std::string()) + ",";
@@ -216,6 +284,9 @@ std::string format_records_csv(const std::vector<Record>& records) {
     if (joints)
       for (double v : *r.joints_deg) out += "," + format_double(v);
     if (time) out += "," + r.time.value_or("");
+    if (kind) out += "," + std::string(to_string(r.kind));
+    if (group) out += "," + (r.group ? std::to_string(*r.group) : std::string());
+    if (edge) out += "," + (r.edge ? std::to_string(*r.edge) : std::string());
     out += '\n';
   }
   return out;

@@ -87,7 +87,7 @@ TEST(ProblemFile, ConvertsToTheSolversProblem) {
 
 TEST(ProblemFile, ErrorsNameTheLineAndKey) {
   const std::string good = format_problem(awkward());
-  auto e = parse_problem("format = tfcal-problem 2\n");
+  auto e = parse_problem("format = tfcal-problem 3\n");  // newer than this reader
   ASSERT_FALSE(e);
   EXPECT_EQ(e.error().column, "format");
   e = parse_problem("format = tfcal-problem 1\nplane = 0,0,1\n");

@@ -8,6 +8,7 @@
 // (std::to_chars) and read back exactly (std::from_chars), so a replay sees the same doubles.
 #include <array>
 #include <expected>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -16,7 +17,14 @@
 
 namespace tfcal::proto {
 
-inline constexpr int kProblemFormatVersion = 1;
+/// Written: 2 (peak-up and edge records, the noise model, the estimator). Read: 1 and 2.
+inline constexpr int kProblemFormatVersion = 2;
+inline constexpr int kProblemFormatOldestVersion = 1;
+
+/// Which estimator a solve of the file reports as its result.
+enum class Estimator { fused, tof_only };
+std::string_view to_string(Estimator e);  ///< "fused", "tof_only"
+std::optional<Estimator> parse_estimator(std::string_view s);
 
 struct ProblemFile {
   std::string run_id;                       ///< optional ("" = none)
@@ -26,6 +34,12 @@ struct ProblemFile {
   std::array<double, 3> nominal_tcp_mm{0, 0, 0};
   std::array<double, 3> nominal_axis{0, 0, 1};
   std::vector<Record> records;  ///< the records the solver used, in order
+  // Version 2, all optional (absent: core::FusedNoiseModel's defaults; the fused estimator when
+  // any record is peakup/edge, else TOF-only).
+  std::optional<double> robot_position_sigma_mm;       ///< 1σ per axis [mm]
+  std::optional<double> robot_orientation_sigma_urad;  ///< 1σ per axis [µrad]
+  std::optional<double> tof_sigma_us;                  ///< 1σ of a round-trip TOF [µs]
+  std::optional<Estimator> estimator;
 };
 
 std::string format_problem(const ProblemFile& problem);
