@@ -17,7 +17,8 @@ add_library(tfcal_core STATIC
   # fused calibration: peak-up and edge-crossing fits, the joint estimator (issue 10, core only)
   src/peakup.cpp
   src/edge.cpp
-  src/fused.cpp)
+  src/fused.cpp
+  src/fused_records.cpp)  # peak-up and edge groups of raw samples → fused records
 target_include_directories(tfcal_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(tfcal_core PUBLIC tfcal_proto Eigen3::Eigen PRIVATE NLopt::nlopt
   PkgConfig::FFTW3)

@@ -12,7 +12,8 @@ tfcal_add_test(tfcal_signal_alloc_tests LABEL unit SOURCES test_signal_alloc.cpp
 # Peak-up, edge-crossing and fused-estimator tests (issue 10, core only), on an independent
 # synthetic generator (fused_synth.hpp).
 tfcal_add_test(tfcal_fused_tests LABEL unit
-  SOURCES test_fused_peakup.cpp test_fused_edge.cpp test_fused.cpp LIBS tfcal_core)
+  SOURCES test_fused_peakup.cpp test_fused_edge.cpp test_fused.cpp test_fused_records.cpp
+  LIBS tfcal_core)
 
 # Run planning and the calibration-problem file (tfcald's run, pure parts).
 tfcal_add_test(tfcal_planning_tests LABEL unit SOURCES test_planning.cpp test_problem.cpp
