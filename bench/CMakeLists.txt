@@ -38,3 +38,8 @@ tfcal_set_warnings(tfcal_bench_engine)
 add_executable(tfcal_status_load status_load.cpp)
 target_link_libraries(tfcal_status_load PRIVATE Threads::Threads)
 tfcal_set_warnings(tfcal_status_load)
+
+# Planning study of the fused routine: moves, run time on a real arm, CRLB (docs/fused-acquisition.md).
+add_executable(tfcal_fused_plan_study fused_plan_study.cpp)
+target_link_libraries(tfcal_fused_plan_study PRIVATE tfcal_core)
+tfcal_set_warnings(tfcal_fused_plan_study)

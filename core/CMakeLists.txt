@@ -9,6 +9,7 @@ add_library(tfcal_core STATIC
   src/records.cpp
   src/validate.cpp   # physical-input validation shared by every front end
   src/planning.cpp   # acquisition and verification pose planning
+  src/fused_plan.cpp # peak-up grids, edge scans and the run-time model of the fused routine
   src/problem.cpp    # the calibration-problem file ↔ CalibrationProblem
   # A-scan signal processing: pulse model and bounds, FFT, TOF estimators
   src/signal/pulse.cpp

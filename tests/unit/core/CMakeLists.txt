@@ -16,4 +16,5 @@ tfcal_add_test(tfcal_fused_tests LABEL unit
 
 # Run planning and the calibration-problem file (tfcald's run, pure parts).
 tfcal_add_test(tfcal_planning_tests LABEL unit SOURCES test_planning.cpp test_problem.cpp
+          test_fused_plan.cpp
   LIBS tfcal_core)
