@@ -943,27 +943,28 @@ struct Engine::Worker {
     return f;
   }
 
-  /// The fused solve of every record, with the TOF-only solve (`baseline`) beside it.
-  json fused_result(json baseline, const json& figure8) {
+  /// The fused solve of every record with the TOF-only solve beside it: the same function as
+  /// `tfcal solve --problem` on the run's problem file, so a replay gives the same digits.
+  json fused_result() {
     const proto::ProblemFile file = problem_file();
-    auto conv = core::to_fused_problem(file);
-    if (!conv) fail("the fused problem cannot be built: " + conv.error().message());
-    for (const auto& why : conv->rejected) log_run->warn("fused solve: {}", why);
-    auto fr = core::solve_fused(conv->problem);
-    if (!fr)
-      fail("the fused solve failed (" + std::to_string(conv->problem.tof.size()) + " TOF, " +
-           std::to_string(conv->problem.peakups.size()) + " peak-up, " +
-           std::to_string(conv->problem.edges.size()) + " edge records): " + fr.error().message());
-    json j = proto::combined_result_json(core::summarize_fused(*conv, *fr, file), baseline);
-    j["figure8"] = figure8;  // the TOF-only series
+    const core::FileSolution sol = core::solve_problem_file(file);
+    if (sol.conversion)
+      for (const auto& why : sol.conversion->rejected) log_run->warn("fused solve: {}", why);
+    if (!sol.fused)
+      fail("the fused solve failed: " + core::fused_error_text(sol) +
+           " (the TOF-only baseline: " +
+           (sol.baseline ? std::string("solved") : core::baseline_error_text(sol)) + ")");
+    const core::FusedResult& fr = *sol.fused;
     log_run->info(
-        "fused solve: TCP ({:.4f}, {:.4f}, {:.4f}) mm, σ axial {:.4f} mm lateral ({:.4f}, {:.4f}) "
-        "mm, axis σ {:.4f}° (TOF-only axis σ {:.4f}°)",
-        fr->state.tool.tcp_mm.x(), fr->state.tool.tcp_mm.y(), fr->state.tool.tcp_mm.z(),
-        fr->sigma.tcp_axial_sigma_mm, fr->sigma.tcp_lateral_sigma_mm.x(),
-        fr->sigma.tcp_lateral_sigma_mm.y(), fr->sigma.axis_sigma_deg,
-        baseline.value("axis_sigma_deg", 0.0));
-    return j;
+        "fused solve: TCP ({:.4f}, {:.4f}, {:.4f}) mm, σ axial {:.4f} mm, lateral ({:.4f}, "
+        "{:.4f}) mm, axis σ {:.4f}°{}",
+        fr.state.tool.tcp_mm.x(), fr.state.tool.tcp_mm.y(), fr.state.tool.tcp_mm.z(),
+        fr.sigma.tcp_axial_sigma_mm, fr.sigma.tcp_lateral_sigma_mm.x(),
+        fr.sigma.tcp_lateral_sigma_mm.y(), fr.sigma.axis_sigma_deg,
+        sol.baseline ? fmt::format(" (TOF-only axis σ {:.4f}°)",
+                                   sol.baseline->uncertainty.axis_sigma_deg)
+                     : std::string());
+    return core::result_json(sol, /*tof_offset_given=*/true);
   }
 
   json solve() {
@@ -1001,15 +1002,22 @@ struct Engine::Worker {
       no_echo += r.status == "no_echo";
       unreachable += r.status == "unreachable";
     }
-    if (routine == "fused") j = fused_result(std::move(j), f8);
-    else j["estimator"] = "tof_only";
+    if (routine == "fused") {
+      j = fused_result();
+      j["figure8"] = f8;  // the TOF-only solve's convergence
+    } else {
+      j["estimator"] = "tof_only";
+    }
     j["run_id"] = run_id;
     j["points_planned"] = plan.size();
     j["skipped"] = {{"no_echo", no_echo}, {"unreachable", unreachable}};
+    std::map<std::string, int> kinds;
+    for (const auto& r : records) ++kinds[r.kind];
+    j["acquisition"] = {{"routine", routine}, {"records", kinds}};
     log_run->info(
-        "solved from {} records: TCP ({:.4f}, {:.4f}, {:.4f}) mm ± ({:.4f}, {:.4f}, "
+        "{}solved from {} records: TCP ({:.4f}, {:.4f}, {:.4f}) mm ± ({:.4f}, {:.4f}, "
         "{:.4f}), axis σ {:.4f}°, RMS {:.4f} mm{}",
-        res->points_used, res->tool.tcp_mm.x(), res->tool.tcp_mm.y(), res->tool.tcp_mm.z(),
+        routine == "fused" ? "TOF-only baseline " : "", res->points_used, res->tool.tcp_mm.x(), res->tool.tcp_mm.y(), res->tool.tcp_mm.z(),
         res->uncertainty.tcp_sigma_mm.x(), res->uncertainty.tcp_sigma_mm.y(),
         res->uncertainty.tcp_sigma_mm.z(), res->uncertainty.axis_sigma_deg, res->rms_residual_mm,
         res->converged ? "" : " (NOT converged)");
