@@ -3,33 +3,9 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace tfcal::sim {
-
-namespace {
-// The time law of every move: s(τ) = 3τ² − 2τ³ (smooth start and stop), whose peak rate ds/dτ is
-// 1.5 at τ = ½. A move of duration T therefore peaks at 1.5× its mean speed, so T is 1.5× the
-// largest (travel / speed limit) to keep every joint and the flange within their limits.
-constexpr double kPeakOverMean = 1.5;
-
-// τ with s(τ) = s, by bisection (s is increasing on [0, 1]).
-double tau_of(double s) {
-  double lo = 0, hi = 1;
-  for (int i = 0; i < 60; ++i) {
-    const double mid = 0.5 * (lo + hi);
-    (mid * mid * (3 - 2 * mid) < s ? lo : hi) = mid;
-  }
-  return 0.5 * (lo + hi);
-}
-
-// The largest ds/dτ = 6τ(1 − τ) while s runs over [sa, sb]: 1.5 if the span contains s = ½,
-// else the value at the end nearest ½ (ds/dτ rises to τ = ½ and falls after).
-double peak_rate_between(double sa, double sb) {
-  if (sa <= 0.5 && sb >= 0.5) return kPeakOverMean;
-  const double t = tau_of(sb < 0.5 ? sb : sa);
-  return 6 * t * (1 - t);
-}
-}  // namespace
 
 const char* to_string(PlanError e) {
   switch (e) {
@@ -71,17 +47,35 @@ SimArm::SimArm(const ArmConfig& config)
   sample_encoders();
 }
 
-double SimArm::joint_time_s(const core::Joints& from, const core::Joints& to, double speed) const {
-  double t = 0;
-  for (std::size_t i = 0; i < 6; ++i) {
-    const double v = config_.max_joint_speed_deg_s[i] * core::kDegToRad * speed;
-    t = std::max(t, kPeakOverMean * std::abs(to[i] - from[i]) / v);
+SimArm::Profile SimArm::make_profile(double max_rate, double max_accel) {
+  Profile p;
+  if (!(max_rate > 0) || !(max_accel > 0) || !std::isfinite(max_rate) || !std::isfinite(max_accel))
+    return p;  // nothing moves (or no finite limit): arrives at once
+  p.accel = max_accel;
+  if (max_rate * max_rate / max_accel >= 1.0) {  // triangular: never reaches the cruise rate
+    p.ramp_s = std::sqrt(1.0 / max_accel);
+    p.rate = max_accel * p.ramp_s;
+    p.total_s = 2 * p.ramp_s;
+  } else {
+    p.rate = max_rate;
+    p.ramp_s = max_rate / max_accel;
+    p.total_s = 1.0 / max_rate + p.ramp_s;
   }
-  return t;
+  return p;
 }
 
-void SimArm::start_motion(double motion_s) {
-  motion_s_ = motion_s * config_.time_scale;
+double SimArm::Profile::s_at(double t) const {
+  if (t >= total_s || total_s <= 0) return 1.0;
+  if (t <= 0) return 0.0;
+  if (t < ramp_s) return 0.5 * accel * t * t;
+  if (t <= total_s - ramp_s) return 0.5 * accel * ramp_s * ramp_s + rate * (t - ramp_s);
+  const double r = total_s - t;
+  return 1.0 - 0.5 * accel * r * r;
+}
+
+void SimArm::start_motion(const Profile& profile) {
+  profile_ = profile;
+  motion_s_ = profile.total_s * config_.time_scale;
   settle_s_ = config_.settle_s * config_.time_scale;
   t_ = 0;
   moving_ = true;
@@ -96,7 +90,16 @@ std::expected<double, PlanError> SimArm::plan_joint(const core::Transform& targe
   // Joint-space interpolation: every intermediate joint vector lies between two vectors inside
   // the (box-shaped) ranges, so the whole path is inside them.
   path_ = {q_, ik.q_rad};
-  start_motion(joint_time_s(q_, ik.q_rad, speed));
+  // Every joint moves by its Δq_i times the path rate: the rate is limited by the slowest joint,
+  // the acceleration likewise (synchronised joints, one trapezoid).
+  double rate = std::numeric_limits<double>::infinity(), accel = rate;
+  for (std::size_t i = 0; i < 6; ++i) {
+    const double dq = std::abs(ik.q_rad[i] - q_[i]);
+    if (dq <= 0) continue;
+    rate = std::min(rate, config_.max_joint_speed_deg_s[i] * core::kDegToRad * speed / dq);
+    accel = std::min(accel, config_.max_joint_accel_deg_s2[i] * core::kDegToRad / dq);
+  }
+  start_motion(make_profile(rate, accel));
   return motion_s_ + settle_s_;
 }
 
@@ -118,9 +121,11 @@ std::expected<double, PlanError> SimArm::plan_linear(const core::Transform& targ
   std::vector<core::Joints> path{q_};
   path.reserve(static_cast<std::size_t>(n) + 1);
   core::Joints q = q_;
-  // Joint i moves at |Δq_i|·n·(ds/dτ)/T within step k: T must keep that under its limit where
-  // ds/dτ peaks within the step.
-  double joint_s = 0;
+  // Joint i moves at |Δq_i|·n·ds/dt within step k: the cruise rate keeps that under its limit on
+  // every step, and the ramps' acceleration |Δq_i|·n·d²s/dt² under the joint's acceleration limit
+  // (the path-curvature term q''(s)·(ds/dt)² is neglected: small on these short lines).
+  double rate = tvel_mm_per_s / std::max(length_mm, 1e-12);
+  double accel = std::numeric_limits<double>::infinity();
   const double max_step = pc.max_joint_step_deg * core::kDegToRad;
   for (int k = 1; k <= n; ++k) {
     const double s = static_cast<double>(k) / n;
@@ -137,23 +142,24 @@ std::expected<double, PlanError> SimArm::plan_linear(const core::Transform& targ
     if (!core::within_limits(m, qk)) return std::unexpected(PlanError::path_joint_limit);
     if (core::min_singular_value(m, qk) < pc.min_singular_value)
       return std::unexpected(PlanError::path_singularity);
-    const double peak = peak_rate_between(static_cast<double>(k - 1) / n, s);
-    for (std::size_t i = 0; i < 6; ++i)
-      joint_s = std::max(joint_s, std::abs(qk[i] - q[i]) * n * peak /
-                                      (config_.max_joint_speed_deg_s[i] * core::kDegToRad * speed));
+    for (std::size_t i = 0; i < 6; ++i) {
+      const double dq_ds = std::abs(qk[i] - q[i]) * n;
+      if (dq_ds <= 0) continue;
+      rate = std::min(rate, config_.max_joint_speed_deg_s[i] * core::kDegToRad * speed / dq_ds);
+      accel = std::min(accel, config_.max_joint_accel_deg_s2[i] * core::kDegToRad / dq_ds);
+    }
     path.push_back(qk);
     q = qk;
   }
   path_ = std::move(path);
-  start_motion(std::max(kPeakOverMean * length_mm / tvel_mm_per_s, joint_s));
+  start_motion(make_profile(rate, accel));
   return motion_s_ + settle_s_;
 }
 
 bool SimArm::advance(double dt_s) {
   if (!moving_) return true;
   t_ += dt_s;
-  const double tau = motion_s_ <= 0 ? 1.0 : std::min(1.0, t_ / motion_s_);
-  const double s = tau * tau * (3 - 2 * tau);
+  const double s = motion_s_ <= 0 ? 1.0 : profile_.s_at(t_ / config_.time_scale);
   const double u = s * static_cast<double>(path_.size() - 1);
   const std::size_t k = std::min(static_cast<std::size_t>(u), path_.size() - 1);
   if (k + 1 >= path_.size()) {

@@ -1,5 +1,6 @@
 #include "tfcal/sim/world.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "tfcal/core/sound_speed.hpp"
@@ -7,7 +8,11 @@
 namespace tfcal::sim {
 
 World::World(const WorldConfig& config)
-    : config_(config), controller_(config.arm, config.controller) {
+    : config_(config),
+      controller_(config.arm, config.controller),
+      rng_(config.seed ^ 0xA5A5F00DC0FFEEULL) {
+  // The arm is deterministic for its config: a second SimArm has the controller's true model.
+  true_model_ = SimArm(config_.arm).true_model();
   sound_speed_ = core::water_sound_speed_marczak(config_.water_temperature_c);
   field_ = TransducerField::shared(config_.transducer, sound_speed_);
   auto& r = config_.reflector;
@@ -22,6 +27,11 @@ World::World(const WorldConfig& config)
 
 core::Transform World::true_flange_T_tool() const {
   return core::tool_transform(config_.true_tool, Eigen::Vector3d::UnitZ());
+}
+
+FlangeTruth World::flange_for_joints(const core::Joints& q_rad) const {
+  return {.true_base_T_flange = core::forward_kinematics(true_model_, q_rad),
+          .reported_base_T_flange = core::forward_kinematics(config_.arm.nominal, q_rad)};
 }
 
 BeamGeometry World::beam_geometry() const {
@@ -52,9 +62,14 @@ BeamGeometry World::beam_geometry() const {
 
 std::vector<Echo> World::acquire_echoes(double gain_db) {
   int n = 0;
+  double jitter = 1.0;
   {
     std::lock_guard lock(mutex_);
     n = ++acquisitions_;
+    if (config_.echo.amplitude_jitter > 0) {
+      std::normal_distribution<double> g(0.0, config_.echo.amplitude_jitter);
+      jitter = std::max(0.0, 1.0 + g(rng_));
+    }
   }
   std::vector<Echo> echoes;
   const BeamGeometry g = beam_geometry();
@@ -65,7 +80,7 @@ std::vector<Echo> World::acquire_echoes(double gain_db) {
   const double z = g.water_path_mm;
   // The field model's factors; the water's attenuation is left to the renderer (water_path_mm).
   const double normal = e.amplitude_v * gain * f.normal_amplitude(z);
-  const double amp = normal * f.tilt_factor(z, g.tilt_deg) * g.board_coverage;
+  const double amp = jitter * normal * f.tilt_factor(z, g.tilt_deg) * g.board_coverage;
   const double delay = 2 * z / sound_speed_ + f.tof_shift_us(z) + e.electronic_delay_us;
   const bool drop = config_.digitizer_faults.drop_echo_at.contains(n);
   if (!drop && amp >= e.detection_floor_v) {
@@ -76,8 +91,9 @@ std::vector<Echo> World::acquire_echoes(double gain_db) {
     // The face–plane multiple: plane → face → plane acts as a mirror at twice the path and twice
     // the tilt; the footprint on the board is taken as the first bounce's.
     const double z2 = 2 * z;
-    const double amp2 = e.second_bounce_ratio * e.amplitude_v * gain * f.normal_amplitude(z2) *
-                        f.tilt_factor(z2, 2 * g.tilt_deg) * g.board_coverage;
+    const double amp2 = jitter * e.second_bounce_ratio * e.amplitude_v * gain *
+                        f.normal_amplitude(z2) * f.tilt_factor(z2, 2 * g.tilt_deg) *
+                        g.board_coverage;
     if (amp2 >= e.detection_floor_v)
       echoes.push_back(
           {.delay_us = 2 * z2 / sound_speed_ + f.tof_shift_us(z2) + e.electronic_delay_us,

@@ -169,6 +169,7 @@ WorldConfig parse_world_config(const std::string& text, const std::filesystem::p
   w.echo.second_bounce_ratio = r.number("echo.second_bounce_ratio", 0.3, 0.0, 1.0);
   w.echo.electronic_delay_us = r.number("echo.electronic_delay_us", 0.0, -10.0, 100.0);
   w.echo.detection_floor_v = r.number("echo.detection_floor_v", 0.0, 0.0, 10.0);
+  w.echo.amplitude_jitter = r.number("echo.amplitude_jitter", 0.01, 0.0, 0.5);
 
   auto& dz = w.digitizer;
   dz.sample_rate_msps = r.number("digitizer.sample_rate_msps", 100.0, 1.0, 10000.0);
@@ -199,6 +200,11 @@ WorldConfig parse_world_config(const std::string& text, const std::filesystem::p
   if (speeds.minCoeff() < 1.0 || speeds.maxCoeff() > 2000.0)
     r.fail("robot.max_joint_speed_deg_s", "each speed must be 1 .. 2000 °/s");
   for (int i = 0; i < 6; ++i) arm.max_joint_speed_deg_s[static_cast<std::size_t>(i)] = speeds(i);
+  Vector6d accels = Eigen::Map<const Vector6d>(arm.max_joint_accel_deg_s2.data());
+  accels = r.vector<6>("robot.max_joint_accel_deg_s2", accels);
+  if (accels.minCoeff() < 1.0 || accels.maxCoeff() > 100000.0)
+    r.fail("robot.max_joint_accel_deg_s2", "each acceleration must be 1 .. 100000 °/s²");
+  for (int i = 0; i < 6; ++i) arm.max_joint_accel_deg_s2[static_cast<std::size_t>(i)] = accels(i);
   arm.encoder_noise_deg = r.number("robot.encoder_noise_deg", arm.encoder_noise_deg, 0.0, 0.1);
   Vector6d home_deg;
   for (int i = 0; i < 6; ++i)

@@ -200,24 +200,73 @@ TEST(Arm, MovelAcrossAJointLimitIsRefused) {
   EXPECT_TRUE(arm.plan_linear(core::forward_kinematics(a.nominal, q), 0.5, 250));
 }
 
-TEST(Arm, MovejRespectsEveryJointsMaximumSpeed) {
+// Largest |q̇_i| / v_i·speed and |q̈_i| / a_i over a sampled motion (finite differences; the
+// accelerations over `lag` samples, which for lag > 1 averages over the kinks of a piecewise-linear
+// joint path).
+struct Peaks {
+  double speed = 0, accel = 0;
+};
+Peaks joint_peaks(const std::vector<core::Joints>& path, const ArmConfig& a, double speed,
+                  double dt, std::size_t lag = 1) {
+  Peaks p;
+  const double h = dt * static_cast<double>(lag);
+  for (std::size_t k = 1; k < path.size(); ++k)
+    for (std::size_t i = 0; i < 6; ++i) {
+      p.speed = std::max(p.speed, std::abs(path[k][i] - path[k - 1][i]) / dt /
+                                      (a.max_joint_speed_deg_s[i] * d2r * speed));
+      if (k >= lag && k + lag < path.size())
+        p.accel = std::max(p.accel, std::abs(path[k + lag][i] - 2 * path[k][i] + path[k - lag][i]) /
+                                        (h * h) / (a.max_joint_accel_deg_s2[i] * d2r));
+    }
+  return p;
+}
+
+TEST(Arm, MovejRespectsEveryJointsMaximumSpeedAndAcceleration) {
   ArmConfig a = quiet_arm();
   a.settle_s = 0;
   const double dt = 1e-4;
-  for (const double speed : {1.0, 0.2}) {
-    SimArm arm(a);
-    core::Joints q{40 * d2r, 30 * d2r, 40 * d2r, 80 * d2r, 30 * d2r, -120 * d2r};
-    ASSERT_TRUE(arm.plan_joint(core::forward_kinematics(a.nominal, q), speed));
+  const core::Joints q{40 * d2r, 30 * d2r, 40 * d2r, 80 * d2r, 30 * d2r, -120 * d2r};
+  // Full speed: the joints never reach their speed limit on this move (triangular profile, the
+  // acceleration binds); 20 % speed: they cruise at it. Slow acceleration: it binds again.
+  for (const auto& [speed, accel_scale] :
+       std::vector<std::pair<double, double>>{{1.0, 1.0}, {0.2, 1.0}, {0.2, 0.05}}) {
+    ArmConfig c = a;
+    for (auto& x : c.max_joint_accel_deg_s2) x *= accel_scale;
+    SimArm arm(c);
+    const auto planned = arm.plan_joint(core::forward_kinematics(c.nominal, q), speed);
+    ASSERT_TRUE(planned);
     const auto path = run(arm, dt);
-    double worst = 0;  // largest |q̇_i| / limit_i over the move
-    for (std::size_t k = 1; k < path.size(); ++k)
-      for (std::size_t i = 0; i < 6; ++i)
-        worst = std::max(worst, std::abs(path[k][i] - path[k - 1][i]) / dt /
-                                    (a.max_joint_speed_deg_s[i] * d2r * speed));
-    EXPECT_LE(worst, 1.001) << "speed " << speed;
-    EXPECT_GE(worst, 0.98) << "speed " << speed << ": slower than the limiting joint allows";
+    const Peaks p = joint_peaks(path, c, speed, dt);
+    EXPECT_LE(p.speed, 1.001) << "speed " << speed;
+    EXPECT_LE(p.accel, 1.01) << "speed " << speed;
+    EXPECT_GE(std::max(p.speed, p.accel), 0.98)
+        << "speed " << speed << ": slower than the limiting joint allows";
     EXPECT_LT(max_abs_diff_deg(arm.joints(), q), 1e-6);
+    // No joint can make its move faster than its own fastest trapezoid: the synchronised move
+    // lasts at least the longest of the six single-joint minimum times.
+    double t_min = 0;
+    for (std::size_t i = 0; i < 6; ++i) {
+      const double dq = std::abs(q[i] - c.home_rad[i]),
+                   v = c.max_joint_speed_deg_s[i] * d2r * speed,
+                   acc = c.max_joint_accel_deg_s2[i] * d2r;
+      t_min = std::max(t_min, dq * acc >= v * v ? dq / v + v / acc : 2 * std::sqrt(dq / acc));
+    }
+    EXPECT_GE(*planned, t_min - 1e-9) << "speed " << speed;
   }
+}
+
+TEST(Arm, SmallMovesAreNotFree) {
+  // A 0.1° move of J1 at 20 % speed: the speed limit alone would allow 2.6 ms; the acceleration
+  // limit makes it 2·√(Δq/a) (triangular profile), × time_scale.
+  ArmConfig a = quiet_arm();
+  a.settle_s = 0;
+  a.time_scale = 0.5;
+  SimArm arm(a);
+  core::Joints q = a.home_rad;
+  q[0] += 0.1 * d2r;
+  const auto t = arm.plan_joint(core::forward_kinematics(a.nominal, q), 0.2);
+  ASSERT_TRUE(t);
+  EXPECT_NEAR(*t, 0.5 * 2 * std::sqrt(0.1 / a.max_joint_accel_deg_s2[0]), 1e-6);
 }
 
 TEST(Arm, MovelFollowsTheLineWithinTheCartesianAndJointSpeeds) {
@@ -232,20 +281,21 @@ TEST(Arm, MovelFollowsTheLineWithinTheCartesianAndJointSpeeds) {
     target.linear() = Eigen::AngleAxisd(8 * d2r, Eigen::Vector3d::UnitX()) * start.linear();
     ASSERT_TRUE(arm.plan_linear(target, 0.3, tvel));
     const auto path = run(arm, dt);
-    double v_max = 0, off_line = 0, joint_worst = 0;
+    double v_max = 0, off_line = 0;
     const Eigen::Vector3d p0 = start.translation(), u = (target.translation() - p0).normalized();
     for (std::size_t k = 1; k < path.size(); ++k) {
       const Eigen::Vector3d p = core::forward_kinematics(a.nominal, path[k]).translation();
       const Eigen::Vector3d pp = core::forward_kinematics(a.nominal, path[k - 1]).translation();
       v_max = std::max(v_max, (p - pp).norm() / dt);
       off_line = std::max(off_line, ((p - p0) - (p - p0).dot(u) * u).norm());
-      for (std::size_t i = 0; i < 6; ++i)
-        joint_worst = std::max(joint_worst, std::abs(path[k][i] - path[k - 1][i]) / dt /
-                                                (a.max_joint_speed_deg_s[i] * d2r * 0.3));
     }
+    const Peaks j = joint_peaks(path, a, 0.3, dt, 100);  // accelerations over 10 ms
     EXPECT_LE(v_max, tvel * 1.002) << tvel;
-    EXPECT_LE(joint_worst, 1.002) << tvel;
-    EXPECT_GE(std::max(v_max / tvel, joint_worst), 0.97) << tvel << ": slower than needed";
+    EXPECT_LE(j.speed, 1.002) << tvel;
+    // The joint path is piecewise linear between the 1 mm IK steps: accelerations are taken over
+    // 10 ms, which smooths the kinks (the path-curvature term the ramps neglect is small).
+    EXPECT_LE(j.accel, 1.05) << tvel;
+    EXPECT_GE(std::max({v_max / tvel, j.speed, j.accel}), 0.97) << tvel << ": slower than needed";
     EXPECT_LT(off_line, 0.01) << tvel;  // on the straight line (1 mm IK steps)
     EXPECT_TRUE(core::forward_kinematics(a.nominal, arm.joints()).isApprox(target, 1e-6));
   }
@@ -277,12 +327,14 @@ TEST(Arm, ReportedJointsCarryEncoderNoiseAndThePoseIsTheirNominalFk) {
 TEST(Arm, WorldFileRobotSection) {
   const WorldConfig w = parse_world_config(
       "[robot]\nhome_deg = [10, 45, 20, 0, 65, 5]\nencoder_noise_deg = 0.0005\n"
-      "max_joint_speed_deg_s = [100, 90, 80, 70, 60, 50]\n",
+      "max_joint_speed_deg_s = [100, 90, 80, 70, 60, 50]\n"
+      "max_joint_accel_deg_s2 = [500, 400, 300, 200, 100, 50]\n",
       "w.toml");
   EXPECT_NEAR(w.arm.home_rad[0], 10 * d2r, 1e-15);
   EXPECT_NEAR(w.arm.home_rad[5], 5 * d2r, 1e-15);
   EXPECT_DOUBLE_EQ(w.arm.encoder_noise_deg, 0.0005);
   EXPECT_DOUBLE_EQ(w.arm.max_joint_speed_deg_s[5], 50);
+  EXPECT_DOUBLE_EQ(w.arm.max_joint_accel_deg_s2[1], 400);
   const auto err = [](const std::string& text) {
     try {
       parse_world_config(text, "w.toml");

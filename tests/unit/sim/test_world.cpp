@@ -189,6 +189,7 @@ TEST(World, FlatProbeEchoIsTheDiffractionLossTimesTheGain) {
   // water loss over water_path_mm is switched off here.
   WorldConfig cfg = default_world("/config/simcell-flat.toml");
   cfg.digitizer.pulse.water_attenuation_db_per_cm_mhz2 = 0;  // diffraction alone (see above)
+  cfg.echo.amplitude_jitter = 0;  // the shot-to-shot fluctuation has its own test
   World world(cfg);
   ASSERT_TRUE(move_to(world.controller(), aligned(world, 800, 0, 60), 1));
   const BeamGeometry g = world.beam_geometry();
@@ -227,6 +228,187 @@ TEST(World, InjectedEchoFaults) {
   EXPECT_NEAR(e2[2].amplitude_v / e2[0].amplitude_v, 0.1, 0.01);
   EXPECT_EQ(world.acquire_echoes(20).size(), 2u);  // main + second bounce
   EXPECT_EQ(world.acquisitions(), 3);
+}
+
+// An arm whose true pose is deterministic FK of its joints (no repeatability draw, no encoder
+// noise) and echoes with no shot-to-shot fluctuation: the geometry tests below score against FK.
+WorldConfig geometry_world(bool arm_errors) {
+  WorldConfig w = default_world();
+  w.arm.repeatability_mm = 0;
+  w.arm.repeatability_rad = 0;
+  w.arm.encoder_noise_deg = 0;
+  w.echo.amplitude_jitter = 0;
+  if (!arm_errors) {
+    w.arm.dh_length_sigma_mm = 0;
+    w.arm.dh_angle_sigma_deg = 0;
+  }
+  return w;
+}
+
+// The TRUE beam for the controller's current joints, from the accessor's FK and the true tool
+// (an independent path from World::beam_geometry): origin and unit direction in the base frame.
+std::pair<Eigen::Vector3d, Eigen::Vector3d> true_beam(const World& w) {
+  const core::Transform f = w.flange_for_joints(w.controller().joints()).true_base_T_flange;
+  const auto& tool = w.config().true_tool;
+  return {f * tool.tcp_mm, (f.linear() * tool.axis).normalized()};
+}
+
+double main_echo_v(World& w) {
+  const auto e = w.acquire_echoes(0);
+  return e.empty() ? 0.0 : e[0].amplitude_v;
+}
+
+// The flange pose that turns the true tool's frame of `base` by `angle_deg` about the base-frame
+// `axis` through the true TCP (a peak-up move about the TCP).
+core::StaubliPose turned_about_tcp(const World& w, const core::StaubliPose& base,
+                                   const Eigen::Vector3d& axis, double angle_deg) {
+  core::Transform base_T_tool = core::to_transform(base) * w.true_flange_T_tool();
+  base_T_tool.linear() =
+      Eigen::AngleAxisd(angle_deg * core::kDegToRad, axis) * base_T_tool.linear();
+  return core::to_staubli(base_T_tool * w.true_flange_T_tool().inverse());
+}
+
+TEST(World, AmplitudeJitterIsOneGaussianFactorPerAcquisition) {
+  WorldConfig cfg = default_world();
+  cfg.echo.amplitude_jitter = 0.02;
+  World world(cfg);
+  ASSERT_TRUE(move_to(world.controller(), aligned(world, 800, 0, 80), 1));
+  WorldConfig quiet = cfg;
+  quiet.echo.amplitude_jitter = 0;
+  World still(quiet);  // same seed: the same arm, so the same pose and the same factors
+  ASSERT_TRUE(move_to(still.controller(), aligned(still, 800, 0, 80), 1));
+  const auto ref = still.acquire_echoes(20);
+  ASSERT_EQ(ref.size(), 2u);
+  EXPECT_EQ(still.acquire_echoes(20)[0].amplitude_v, ref[0].amplitude_v);  // 0: off
+  const int n = 20000;
+  double sum = 0, sum2 = 0, sum3 = 0;
+  for (int i = 0; i < n; ++i) {
+    const auto e = world.acquire_echoes(20);
+    ASSERT_EQ(e.size(), 2u);
+    const double r = e[0].amplitude_v / ref[0].amplitude_v - 1;
+    // The second bounce carries the same factor (one draw per acquisition).
+    EXPECT_NEAR(e[1].amplitude_v / ref[1].amplitude_v - 1, r, 1e-12);
+    EXPECT_EQ(e[0].delay_us, ref[0].delay_us);  // the TOF is untouched
+    sum += r;
+    sum2 += r * r;
+    sum3 += r * r * r;
+  }
+  const double mean = sum / n, var = sum2 / n - mean * mean;
+  // Sampling errors of a Gaussian: σ/√n on the mean, σ/√(2n) on σ; the skewness ≈ 0 (±√(6/n)).
+  EXPECT_LT(std::abs(mean), 4 * 0.02 / std::sqrt(n));
+  EXPECT_NEAR(std::sqrt(var), 0.02, 4 * 0.02 / std::sqrt(2.0 * n));
+  const double skew = (sum3 / n - 3 * mean * var - mean * mean * mean) / std::pow(var, 1.5);
+  EXPECT_LT(std::abs(skew), 4 * std::sqrt(6.0 / n));
+  // Reproducible for the seed; the world file's key.
+  World again(cfg);
+  ASSERT_TRUE(move_to(again.controller(), aligned(again, 800, 0, 80), 1));
+  World again2(cfg);
+  ASSERT_TRUE(move_to(again2.controller(), aligned(again2, 800, 0, 80), 1));
+  EXPECT_EQ(again.acquire_echoes(20)[0].amplitude_v, again2.acquire_echoes(20)[0].amplitude_v);
+  EXPECT_DOUBLE_EQ(
+      parse_world_config("[echo]\namplitude_jitter = 0.015\n", "w.toml").echo.amplitude_jitter,
+      0.015);
+  EXPECT_DOUBLE_EQ(parse_world_config("", "w.toml").echo.amplitude_jitter, 0.01);
+}
+
+TEST(World, FlangeForJointsIsWhereTheWorldRendersTheBeam) {
+  WorldConfig cfg = geometry_world(true);
+  World world(cfg);
+  ASSERT_TRUE(move_to(world.controller(), aligned(world, 820, 30, 133, 0.3), 1));
+  const core::Joints q = world.controller().joints();
+  const FlangeTruth t = world.flange_for_joints(q);
+  // True: where the arm is (no repeatability draw here); reported: what the controller publishes.
+  EXPECT_TRUE(t.true_base_T_flange.isApprox(world.controller().true_flange(), 1e-12));
+  EXPECT_TRUE(t.reported_base_T_flange.isApprox(world.controller().reported_flange(), 1e-12));
+  EXPECT_TRUE(
+      t.reported_base_T_flange.isApprox(core::forward_kinematics(cfg.arm.nominal, q), 1e-12));
+  // The arm's absolute-accuracy error: tenths of a mm between the two.
+  const double err =
+      (t.true_base_T_flange.translation() - t.reported_base_T_flange.translation()).norm();
+  EXPECT_GT(err, 0.02);
+  EXPECT_LT(err, 3.0);
+  // The beam the world renders starts where FK_true × the true tool says.
+  const auto [o, d] = true_beam(world);
+  const BeamGeometry g = world.beam_geometry();
+  const double path = (o.z() + 600) / -d.z();
+  EXPECT_NEAR(g.water_path_mm, path, 1e-9);
+  EXPECT_LT((g.incidence_point_mm - (o + path * d)).norm(), 1e-9);
+  // Without D–H errors the two coincide.
+  World exact(geometry_world(false));
+  const FlangeTruth e = exact.flange_for_joints(q);
+  EXPECT_TRUE(e.true_base_T_flange.isApprox(e.reported_base_T_flange, 1e-12));
+}
+
+TEST(World, TiltAboutTheTcpAtTheFocusPeaksAtNormalIncidence) {
+  // The peak-up observable with the arm's D–H errors on: amplitude vs flange tilt about the TCP at
+  // the focus (133 mm). The peak sits where the TRUE beam (FK_true × true tool, computed here) is
+  // normal to the board, whatever the reported pose says; off the peak the loss follows the
+  // published angular-spectrum figures at the focus (issue 8's reference: −0.5/−2.5/−6.8/−12.9 dB
+  // at 0.25/0.5/0.75/1°), for either sign and about either tilt axis.
+  World world(geometry_world(true));
+  const core::StaubliPose centre = aligned(world, 800, 0, 133);
+  std::uint16_t seq = 1;
+  const double ref_db[] = {-0.5, -2.5, -6.8, -12.9};
+  const double ref_deg[] = {0.25, 0.5, 0.75, 1.0};
+  for (const Eigen::Vector3d axis : {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY()}) {
+    const Eigen::Vector3d across = Eigen::Vector3d::UnitZ().cross(axis);  // tilt direction of −z
+    // Vertex of a parabola through log-amplitude at −0.2, 0, +0.2°, and the signed true tilt.
+    std::vector<double> la, phi;
+    for (const double a : {-0.2, 0.0, 0.2}) {
+      ASSERT_TRUE(move_to(world.controller(), turned_about_tcp(world, centre, axis, a), seq++));
+      la.push_back(std::log(main_echo_v(world)));
+      phi.push_back(std::asin(true_beam(world).second.dot(across)) * core::kRadToDeg);
+    }
+    const double vertex = 0.2 * (la[0] - la[2]) / (2 * (la[0] - 2 * la[1] + la[2]));
+    // Where the true beam's tilt component along `across` is zero (linear in the angle here).
+    const double zero = -phi[1] / ((phi[2] - phi[0]) / 0.4);
+    EXPECT_NEAR(vertex, zero, 0.003) << "axis " << axis.transpose();
+    EXPECT_GT(std::abs(zero), 1e-4);  // the arm's errors do move the peak off the nominal pose
+    ASSERT_TRUE(move_to(world.controller(), turned_about_tcp(world, centre, axis, zero), seq++));
+    const double peak = main_echo_v(world);
+    for (int i = 0; i < 4; ++i)
+      for (const double sign : {-1.0, 1.0}) {
+        ASSERT_TRUE(move_to(world.controller(),
+                            turned_about_tcp(world, centre, axis, zero + sign * ref_deg[i]),
+                            seq++));
+        EXPECT_NEAR(db(main_echo_v(world) / peak), ref_db[i], 0.5)
+            << "axis " << axis.transpose() << " tilt " << sign * ref_deg[i];
+      }
+  }
+}
+
+TEST(World, BoardEdgeHalfAmplitudeIsWhereTheTrueAxisCrossesIt) {
+  // The edge observable with the arm's D–H errors on, at the focus: translating the beam across
+  // the board's +x edge (x = 950), the amplitude falls to half (−6 dB, exact by symmetry of the
+  // mirror integral) where the TRUE beam axis meets the edge line, computed here from FK_true and
+  // the true tool. The 10–90 % width is that of the pulse-echo focal spot: for a bell-shaped
+  // spot of −6 dB width w the edge rises over ≈ 0.95–1.1 w (a Gaussian gives 1.09 w), and w =
+  // 1.02·F·c/(f·D) = 1.267 mm (Olympus' transducer notes): checked within ±20 %.
+  World world(geometry_world(true));
+  std::uint16_t seq = 1;
+  ASSERT_TRUE(move_to(world.controller(), aligned(world, 900, 0, 133), seq++));
+  const double inside = main_echo_v(world);
+  std::vector<double> s, ratio;  // true axis-to-edge distance (> 0 on the board), amplitude ratio
+  for (double x = 947.5; x <= 952.5 + 1e-9; x += 0.1) {
+    ASSERT_TRUE(move_to(world.controller(), aligned(world, x, 0, 133), seq++));
+    const auto [o, d] = true_beam(world);
+    const Eigen::Vector3d hit = o + (o.z() + 600) / -d.z() * d;
+    s.push_back(950 - hit.x());
+    ratio.push_back(main_echo_v(world) / inside);
+  }
+  // s falls as x rises: find the crossings of 0.5, 0.1 and 0.9 by linear interpolation.
+  const auto crossing = [&](double level) {
+    for (std::size_t k = 1; k < s.size(); ++k)
+      if ((ratio[k - 1] - level) * (ratio[k] - level) <= 0)
+        return s[k - 1] + (level - ratio[k - 1]) / (ratio[k] - ratio[k - 1]) * (s[k] - s[k - 1]);
+    ADD_FAILURE() << "no crossing of " << level;
+    return 0.0;
+  };
+  EXPECT_NEAR(crossing(0.5), 0.0, 0.005);  // 5 µm: the 0.1 mm sampling's interpolation error
+  const double w = 1.02 * 133 * world.sound_speed_mm_per_us() / (25 * 6.35);
+  EXPECT_NEAR(crossing(0.9) - crossing(0.1), w, 0.2 * w);
+  // The arm's errors put the true crossing off the commanded one by tenths of a mm.
+  EXPECT_GT(std::abs(s[25] - 0.0), 0.01);
 }
 
 }  // namespace

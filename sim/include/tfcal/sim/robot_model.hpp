@@ -8,8 +8,10 @@
 // Motion as a controller plans it: movej interpolates in joint space to the inverse-kinematics
 // solution nearest the current joints; movel follows the straight Cartesian line (position linear,
 // orientation by slerp) and is refused when that line crosses a joint limit or a singularity.
-// Move durations respect every joint's maximum speed at the commanded speed fraction and, for
-// movel, the Cartesian speed limit (docs/simcell.md).
+// Every move follows a trapezoidal velocity profile along its path (constant acceleration, cruise,
+// constant deceleration), so that every joint stays within its maximum speed at the commanded speed
+// fraction and its maximum acceleration (an assumption, unverified; not scaled by the speed
+// fraction) and, for movel, the flange within the Cartesian speed limit (docs/simcell.md).
 #include <array>
 #include <cstdint>
 #include <expected>
@@ -29,6 +31,10 @@ struct ArmConfig {
   /// Per joint at 100 % speed [°/s]: TX90XL values of the ROS-Industrial description (quoting
   /// Stäubli's instruction manual), unverified against Stäubli's data sheet.
   std::array<double, 6> max_joint_speed_deg_s{190, 160, 230, 400, 345, 600};
+  /// Per joint [°/s²], the same at every speed fraction. An ASSUMPTION (no Stäubli figure found):
+  /// 4 × the joint's maximum speed, i.e. 0.25 s from rest to full speed. Makes small moves cost
+  /// ≈ 2·√(Δq/a) instead of nothing.
+  std::array<double, 6> max_joint_accel_deg_s2{760, 640, 920, 1600, 1380, 2400};
   double encoder_noise_deg = 1e-4;  ///< σ of each reported joint, drawn at every status update
   double time_scale = 1.0;          ///< simulated motion time × this (tests use ≪ 1)
   double settle_s = 0.05;           ///< settling after the motion, before "done"
@@ -90,8 +96,16 @@ class SimArm {
   PathCheck& path_check() { return path_check_; }
 
  private:
-  double joint_time_s(const core::Joints& from, const core::Joints& to, double speed) const;
-  void start_motion(double motion_s);
+  /// Trapezoidal profile of the path parameter s ∈ [0, 1] in unscaled seconds.
+  struct Profile {
+    double rate = 0;    ///< cruise ds/dt [1/s]
+    double accel = 0;   ///< d²s/dt² during the ramps [1/s²]
+    double ramp_s = 0;  ///< duration of each ramp
+    double total_s = 0;
+    double s_at(double t) const;
+  };
+  static Profile make_profile(double max_rate, double max_accel);
+  void start_motion(const Profile& profile);
 
   ArmConfig config_;
   PathCheck path_check_;
@@ -99,6 +113,7 @@ class SimArm {
   std::mt19937_64 rng_, encoder_rng_;
   core::Joints q_, q_encoder_;
   std::vector<core::Joints> path_;  ///< joint waypoints at equal steps of the path parameter
+  Profile profile_;
   double t_ = 0, motion_s_ = 0, settle_s_ = 0;
   bool moving_ = false;
   core::Transform settle_noise_ = core::Transform::Identity();

@@ -40,6 +40,11 @@ struct EchoModelConfig {
   double electronic_delay_us =
       0.0;                         ///< trigger-to-emission delay: the t0 the calibration must know
   double detection_floor_v = 0.0;  ///< echoes below this are not rendered (0: all)
+  /// Shot-to-shot fluctuation of the reflector echoes' amplitude (pulser output, coupling,
+  /// turbulence): relative σ of one multiplicative Gaussian factor drawn per acquisition (i.e. per
+  /// record, after the digitizer's averaging) from the world's seeded RNG and applied to the main
+  /// echo and its second bounce alike. 0: off.
+  double amplitude_jitter = 0.01;
 };
 
 struct DigitizerFaults {
@@ -88,17 +93,30 @@ struct BeamGeometry {
   double board_coverage = 0;
 };
 
+/// Where the flange is for a joint vector: the arm's TRUE D–H (where it really is, without the
+/// repeatability draw) and what the controller REPORTS for it (the nominal D–H). For studies that
+/// score a tool estimate on held-out poses against the hidden truth.
+struct FlangeTruth {
+  core::Transform true_base_T_flange = core::Transform::Identity();
+  core::Transform reported_base_T_flange = core::Transform::Identity();
+};
+
 class World {
  public:
   explicit World(const WorldConfig& config);
 
   ControllerSim& controller() { return controller_; }
+  const ControllerSim& controller() const { return controller_; }
   const WorldConfig& config() const { return config_; }
   double sound_speed_mm_per_us() const { return sound_speed_; }
   /// The probe's field model (built at construction, shared between worlds with the same probe).
   const TransducerField& field() const { return *field_; }
   /// The hidden truth, for tests and the truth file.
   core::Transform true_flange_T_tool() const;
+  /// The hidden truth for joints q (radians): FK with the true and with the nominal D–H.
+  FlangeTruth flange_for_joints(const core::Joints& q_rad) const;
+  /// The arm's true D–H table (nominal + the seed's errors).
+  const core::RobotModel& true_arm_model() const { return true_model_; }
 
   BeamGeometry beam_geometry() const;
   /// The echoes of one acquisition at the current true pose, for a receiver gain (dB).
@@ -111,7 +129,9 @@ class World {
   ControllerSim controller_;
   double sound_speed_ = 0;
   std::shared_ptr<const TransducerField> field_;
+  core::RobotModel true_model_;
   mutable std::mutex mutex_;
+  std::mt19937_64 rng_;  ///< amplitude jitter (guarded by mutex_)
   int acquisitions_ = 0;
 };
 
