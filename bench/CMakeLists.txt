@@ -38,3 +38,10 @@ tfcal_set_warnings(tfcal_bench_engine)
 add_executable(tfcal_status_load status_load.cpp)
 target_link_libraries(tfcal_status_load PRIVATE Threads::Threads)
 tfcal_set_warnings(tfcal_status_load)
+
+# The accuracy study on the simulated cell: in-process cell + tfcald Engine, ≥ 20 seeds, scored
+# against the hidden truth (docs/accuracy.md, scripts/bench.sh cell).
+add_executable(tfcal_cell_study cell_study.cpp)
+target_link_libraries(tfcal_cell_study PRIVATE tfcal_daemon tfcal_sim nlohmann_json::nlohmann_json)
+target_compile_definitions(tfcal_cell_study PRIVATE TFCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+tfcal_set_warnings(tfcal_cell_study)
