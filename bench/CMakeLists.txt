@@ -39,16 +39,14 @@ add_executable(tfcal_status_load status_load.cpp)
 target_link_libraries(tfcal_status_load PRIVATE Threads::Threads)
 tfcal_set_warnings(tfcal_status_load)
 
-<<<<<<< HEAD
 # Planning study of the fused routine: moves, run time on a real arm, CRLB (docs/fused-acquisition.md).
 add_executable(tfcal_fused_plan_study fused_plan_study.cpp)
 target_link_libraries(tfcal_fused_plan_study PRIVATE tfcal_core)
 tfcal_set_warnings(tfcal_fused_plan_study)
-=======
+
 # The accuracy study on the simulated cell: in-process cell + tfcald Engine, ≥ 20 seeds, scored
 # against the hidden truth (docs/accuracy.md, scripts/bench.sh cell).
 add_executable(tfcal_cell_study cell_study.cpp)
 target_link_libraries(tfcal_cell_study PRIVATE tfcal_daemon tfcal_sim nlohmann_json::nlohmann_json)
 target_compile_definitions(tfcal_cell_study PRIVATE TFCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 tfcal_set_warnings(tfcal_cell_study)
->>>>>>> f3-sim
