@@ -1,6 +1,8 @@
 #include "tfcal/core/problem.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <cmath>
 #include <map>
 #include <set>
 
@@ -108,6 +110,141 @@ std::expected<FusedConversion, std::error_code> to_fused_problem(const proto::Pr
     pb.edges.push_back(e.record);
   }
   return out;
+}
+
+namespace {
+
+std::array<double, 3> arr(const Eigen::Vector3d& v) {
+  return {v.x(), v.y(), v.z()};
+}
+
+}  // namespace
+
+proto::FusedSummary summarize_fused(const FusedConversion& c, const FusedResult& r,
+                                    const CalibrationResult* baseline) {
+  proto::FusedSummary s;
+  s.tool = r.tool_staubli;
+  s.tcp_mm = arr(r.state.tool.tcp_mm);
+  s.axis = arr(r.state.tool.axis);
+  for (int i = 0; i < 4; ++i)
+    for (int k = 0; k < 4; ++k)
+      s.flange_T_tool[static_cast<std::size_t>(i)][static_cast<std::size_t>(k)] =
+          r.flange_T_tool.matrix()(i, k);
+  const ToolSigma& g = r.sigma;
+  s.tcp_sigma_mm = arr(g.tcp_sigma_mm);
+  s.tcp_axial_sigma_mm = g.tcp_axial_sigma_mm;
+  s.tcp_lateral_sigma_mm = {g.tcp_lateral_sigma_mm(0), g.tcp_lateral_sigma_mm(1)};
+  s.tcp_lateral_directions = {arr(g.tcp_lateral_directions.col(0)),
+                              arr(g.tcp_lateral_directions.col(1))};
+  s.axis_sigma_deg = g.axis_sigma_deg;
+  // ToolSigma lists the largest first; the TOF JSON's key of the same name the smallest first.
+  s.axis_sigma_principal_deg = {g.axis_principal_sigma_deg(1), g.axis_principal_sigma_deg(0)};
+  s.axis_principal_directions = {arr(g.axis_principal_directions.col(1)),
+                                 arr(g.axis_principal_directions.col(0))};
+  const FusedProblem& pb = c.problem;
+  s.tof_records = pb.tof.size();
+  s.peakup_records = pb.peakups.size();
+  s.edge_records = pb.edges.size();
+  for (const auto& p : c.peakups) {
+    s.peakup_samples += p.samples;
+    s.peakup_fits.push_back({p.group, p.samples, p.fit.peak_amplitude,
+                             std::sqrt(std::max(0.0, p.fit.covariance_rad2.trace())) * kRadToDeg,
+                             p.fit.log_residual_sigma});
+  }
+  for (const auto& e : c.edges) {
+    s.edge_samples += e.samples;
+    s.edge_fits.push_back({e.group, e.edge, e.samples, e.fit.width_mm, e.fit.crossing_sigma_mm});
+  }
+  for (std::size_t k = 0; k < c.edge_ids.size(); ++k) {
+    proto::EdgeLineSummary line;
+    line.edge = c.edge_ids[k];
+    line.crossings = static_cast<std::size_t>(std::count_if(
+        pb.edges.begin(), pb.edges.end(), [&](const EdgeRecord& e) { return e.edge == k; }));
+    if (k < r.edge_sigma.size()) {
+      line.sigma_rotation_deg = r.edge_sigma[k](0) * kRadToDeg;
+      line.sigma_offset_mm = r.edge_sigma[k](1);
+    }
+    s.edges.push_back(line);
+  }
+  s.chi2 = r.chi2;
+  s.dof = r.dof;
+  s.covariance_scale = r.covariance_scale;
+  s.rms_tof_mm = r.rms_tof_mm;
+  s.rms_peakup_deg = r.rms_peakup_deg;
+  s.rms_edge_mm = r.rms_edge_mm;
+  s.condition_number = r.condition_number;
+  s.iterations = r.iterations;
+  s.converged = r.converged;
+  s.start = r.start;
+  s.rejected = c.rejected;
+  s.robot_position_sigma_mm = pb.noise.robot_position_sigma_mm;
+  s.robot_orientation_sigma_urad = pb.noise.robot_orientation_sigma_rad * 1e6;
+  s.tof_sigma_us = pb.noise.tof_sigma_us;
+  s.sound_speed_mm_per_us = pb.sound_speed_mm_per_us;
+  s.tof_offset_us = pb.tof_offset_us;
+  if (baseline) {
+    const ToolSigma b = tool_sigma(baseline->uncertainty.covariance, baseline->tool);
+    s.baseline_split = true;
+    s.baseline_tcp_axial_sigma_mm = b.tcp_axial_sigma_mm;
+    s.baseline_tcp_lateral_sigma_mm = {b.tcp_lateral_sigma_mm(0), b.tcp_lateral_sigma_mm(1)};
+  }
+  return s;
+}
+
+proto::Estimator file_estimator(const proto::ProblemFile& file) {
+  if (file.estimator) return *file.estimator;
+  return has_fused_records(file) ? proto::Estimator::fused : proto::Estimator::tof_only;
+}
+
+FileSolution solve_problem_file(const proto::ProblemFile& file,
+                                std::optional<proto::Estimator> estimator,
+                                const SolveOptions& tof_options,
+                                const FusedOptions& fused_options) {
+  FileSolution s;
+  s.estimator = estimator.value_or(file_estimator(file));
+  s.tof_problem = to_calibration_problem(file);
+  s.baseline = solve_calibration(s.tof_problem, tof_options);
+  s.fused_attempted = s.estimator == proto::Estimator::fused || has_fused_records(file);
+  s.conversion = std::unexpected(make_error_code(errc::bad_argument));
+  s.fused = std::unexpected(make_error_code(errc::bad_argument));
+  if (!s.fused_attempted) return s;
+  s.conversion = to_fused_problem(file);
+  if (s.conversion) s.fused = solve_fused(s.conversion->problem, fused_options);
+  return s;
+}
+
+std::string baseline_error_text(const FileSolution& s) {
+  if (s.baseline) return {};
+  std::string t = "TOF-only baseline: " + s.baseline.error().message();
+  if (s.baseline.error() == errc::too_few_points)
+    t += " (" + std::to_string(s.tof_problem.records.size()) + " tof records, at least 6 needed)";
+  return t;
+}
+
+std::string fused_error_text(const FileSolution& s) {
+  if (!s.fused_attempted) return {};
+  if (!s.conversion) return "fused: the records do not convert: " + s.conversion.error().message();
+  if (!s.fused) {
+    std::string t = "fused: " + s.fused.error().message();
+    if (s.fused.error() == errc::degenerate_geometry)
+      t += " (every edge line needs >= 2 crossings, and the records must determine the tool)";
+    if (!s.conversion->rejected.empty())
+      t += "; rejected: " + std::to_string(s.conversion->rejected.size()) + " groups";
+    return t;
+  }
+  return {};
+}
+
+nlohmann::json result_json(const FileSolution& s, bool tof_offset_given) {
+  std::optional<proto::SolveSummary> base;
+  if (s.baseline) base = summarize(s.tof_problem, *s.baseline, tof_offset_given);
+  std::optional<proto::FusedSummary> fused;
+  if (s.fused)
+    fused = summarize_fused(*s.conversion, *s.fused, s.baseline ? &*s.baseline : nullptr);
+  nlohmann::json j = proto::combined_result_json(s.estimator, fused ? &*fused : nullptr,
+                                                 base ? &*base : nullptr, baseline_error_text(s));
+  if (s.estimator == proto::Estimator::fused && !fused) j["error"] = fused_error_text(s);
+  return j;
 }
 
 }  // namespace tfcal::core

@@ -237,3 +237,71 @@ TEST(FusedRecords, FileSolveMeetsTheTargetsWhereTofAloneCannot) {
 
 }  // namespace
 }  // namespace tfcal::core
+
+namespace tfcal::core {
+namespace {
+
+// The result object of a fused file: the fused tool at the top, the baseline exactly today's TOF
+// JSON of the tof records (made here the old way) plus its σ split, the counts of the design.
+TEST(FusedRecords, ResultJsonHasBothSides) {
+  const auto data = synth::make_sample_data(synth::SampleDesign{.seed = 31});
+  const FileSolution s = solve_problem_file(data.file, std::nullopt, SolveOptions{});
+  ASSERT_EQ(s.estimator, proto::Estimator::fused);
+  ASSERT_TRUE(s.baseline && s.conversion && s.fused);
+  const nlohmann::json j = result_json(s, true);
+  EXPECT_EQ(j["estimator"], "fused");
+  const auto tof = to_calibration_problem(data.file);
+  const auto t = solve_calibration(tof);
+  ASSERT_TRUE(t);
+  nlohmann::json want = proto::to_json(summarize(tof, *t, true));
+  nlohmann::json base = j["baseline_tof_only"];
+  EXPECT_GT(base["tcp_lateral_sigma_mm"][0].get<double>(), 0.1);
+  EXPECT_GT(base["tcp_axial_sigma_mm"].get<double>(), 0);
+  base.erase("tcp_lateral_sigma_mm");
+  base.erase("tcp_axial_sigma_mm");
+  EXPECT_EQ(base, want);
+  for (std::size_t i = 0; i < 3; ++i)
+    EXPECT_EQ(j["tcp_mm"][i].get<double>(),
+              s.fused->state.tool.tcp_mm(static_cast<Eigen::Index>(i)));
+  EXPECT_EQ(j["tool"]["z_mm"].get<double>(), s.fused->tool_staubli.z_mm);
+  const auto& f = j["fused"];
+  EXPECT_EQ(f["records"]["tof"], 100);
+  EXPECT_EQ(f["records"]["peakup"], 8);
+  EXPECT_EQ(f["records"]["edge"], 16);
+  EXPECT_EQ(f["samples"]["peakup"], 8 * 49);
+  EXPECT_EQ(f["samples"]["edge"], 16 * 41);
+  ASSERT_EQ(f["edges"].size(), 2u);
+  EXPECT_EQ(f["edges"][0]["edge"], 0);
+  EXPECT_EQ(f["edges"][1]["edge"], 2);
+  EXPECT_EQ(f["edges"][1]["crossings"], 8);
+  EXPECT_EQ(f["peakup_fits"].size(), 8u);
+  EXPECT_EQ(f["edge_fits"].size(), 16u);
+  EXPECT_TRUE(f["rejected"].empty());
+  EXPECT_EQ(f["converged"], true);
+  EXPECT_NEAR(f["noise"]["robot_orientation_sigma_urad"].get<double>(), 25, 1e-12);
+  EXPECT_LT(j["axis_sigma_deg"].get<double>(), 0.01);
+  EXPECT_LE(j["axis_sigma_principal_deg"][0].get<double>(),
+            j["axis_sigma_principal_deg"][1].get<double>());
+
+  // TOF-only chosen: today's JSON at the top, the fused side flattened under "fused".
+  const FileSolution o = solve_problem_file(data.file, proto::Estimator::tof_only);
+  const nlohmann::json k = result_json(o, true);
+  EXPECT_EQ(k["estimator"], "tof_only");
+  EXPECT_EQ(k["tcp_mm"], want["tcp_mm"]);
+  EXPECT_EQ(k["fused"]["tcp_mm"], j["tcp_mm"]);
+  EXPECT_EQ(k["fused"]["records"], f["records"]);
+  EXPECT_FALSE(k["fused"].contains("fused"));
+
+  // Too few TOF records for the baseline: the fused result stands, the baseline says why.
+  proto::ProblemFile few = data.file;
+  std::erase_if(few.records, [&, n = 0](const proto::Record& r) mutable {
+    return r.kind == proto::RecordKind::tof && n++ >= 3;
+  });
+  const nlohmann::json m = result_json(solve_problem_file(few), true);
+  EXPECT_EQ(m["estimator"], "fused");
+  EXPECT_TRUE(m["baseline_tof_only"].is_null());
+  EXPECT_NE(m["baseline_error"].get<std::string>().find("3 tof records"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace tfcal::core

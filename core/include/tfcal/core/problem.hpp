@@ -3,6 +3,8 @@
 // through this same conversion, so `tfcal solve --problem` replays a run to the same digits.
 #include <cstddef>
 #include <expected>
+#include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <system_error>
 #include <vector>
@@ -11,6 +13,7 @@
 #include "tfcal/core/fused.hpp"
 #include "tfcal/core/fused_records.hpp"
 #include "tfcal/proto/problem.hpp"
+#include "tfcal/proto/solve_json.hpp"
 
 namespace tfcal::core {
 
@@ -41,5 +44,46 @@ bool has_fused_records(const proto::ProblemFile& file);
 /// plane offset d is held fixed (FusedProblem::estimate_plane_offset = false), as the TOF solve
 /// holds it. Errors: bad_argument (a zero plane normal while there are peakup or edge records).
 std::expected<FusedConversion, std::error_code> to_fused_problem(const proto::ProblemFile& file);
+
+/// The fused solve as the plain data of the result JSON (proto::to_json(FusedSummary),
+/// proto::combined_result_json). `baseline`: the TOF-only solve of the same file, whose σ are then
+/// split along / across its axis the same way (FusedSummary::baseline_*); null: none.
+proto::FusedSummary summarize_fused(const FusedConversion& conversion, const FusedResult& result,
+                                    const CalibrationResult* baseline = nullptr);
+
+/// The estimator a file asks for: its `estimator` key, else fused when it has peakup/edge records,
+/// else TOF-only.
+proto::Estimator file_estimator(const proto::ProblemFile& file);
+
+/// Both solves of one file, as `tfcal solve` and tfcald do them.
+struct FileSolution {
+  proto::Estimator estimator = proto::Estimator::tof_only;  ///< whose tool is the result
+  CalibrationProblem tof_problem;  ///< to_calibration_problem(file): the baseline's problem
+  std::expected<CalibrationResult, std::error_code> baseline;  ///< TOF-only on the tof records
+  bool fused_attempted = false;  ///< estimator fused, or the file has peakup/edge records
+  std::expected<FusedConversion, std::error_code> conversion;  ///< when fused_attempted
+  std::expected<FusedResult, std::error_code> fused;           ///< when the conversion succeeded
+};
+
+/// Solves the file: the TOF-only baseline always (solve_calibration of to_calibration_problem with
+/// `tof_options`), the fused solve (to_fused_problem, solve_fused with `fused_options`) when the
+/// estimator is fused or the file has peakup/edge records. `estimator` overrides the file's.
+/// Failures are kept in the expected members, never thrown.
+FileSolution solve_problem_file(const proto::ProblemFile& file,
+                                std::optional<proto::Estimator> estimator = std::nullopt,
+                                const SolveOptions& tof_options = {},
+                                const FusedOptions& fused_options = {});
+
+/// "TOF-only baseline: too few points (3 tof records, at least 6 needed)" and the like; "" when it
+/// solved.
+std::string baseline_error_text(const FileSolution& solution);
+/// Why the fused side has no result ("" when it solved or was not attempted).
+std::string fused_error_text(const FileSolution& solution);
+
+/// The result object (proto::combined_result_json) of a solution: estimator fused → the fused
+/// object with "baseline_tof_only"; tof_only → the TOF JSON + "estimator" (+ "fused" when it was
+/// solved). `tof_offset_given` as for summarize. An object with "error" when the chosen side
+/// failed.
+nlohmann::json result_json(const FileSolution& solution, bool tof_offset_given);
 
 }  // namespace tfcal::core
