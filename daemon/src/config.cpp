@@ -127,8 +127,8 @@ class Decoder {
     const auto* node = t ? t->get(key) : nullptr;
     if (!node) return std::nullopt;
     const auto* a = node->as_array();
-    const std::string what = "must be an array of 1.." + std::to_string(max) + " numbers in " +
-                             num(lo) + ".." + num(hi);
+    const std::string what =
+        "must be an array of 1.." + std::to_string(max) + " numbers in " + num(lo) + ".." + num(hi);
     if (!a || a->empty() || a->size() > max) fail(join(where, key), what);
     std::vector<double> out;
     for (const auto& e : *a) {
@@ -376,24 +376,21 @@ void decode_acquisition(const Decoder& d, const toml::table& root, AcquisitionSe
 
 void decode_fused(const Decoder& d, const toml::table& root, FusedSection& f) {
   constexpr std::string_view w = "fused";
-  const auto* t = d.section(
-      root, w,
-      {"tof_points", "peakups", "peakup_water_path_mm", "peakup_search_grid",
-       "peakup_search_half_range_deg", "peakup_grid", "peakup_half_range_deg",
-       "peakup_max_passes", "edge_water_paths_mm", "edge_spins_deg", "edge_scan_half_length_mm",
-       "edge_scan_points", "edge_spread_mm", "robot_position_sigma_mm",
-       "robot_orientation_sigma_urad", "tof_sigma_us"});
+  const auto* t =
+      d.section(root, w,
+                {"tof_points", "peakups", "peakup_water_path_mm", "peakup_search_grid",
+                 "peakup_search_half_range_deg", "peakup_grid", "peakup_half_range_deg",
+                 "peakup_max_passes", "edge_water_paths_mm", "edge_spins_deg",
+                 "edge_scan_half_length_mm", "edge_scan_points", "edge_spread_mm",
+                 "robot_position_sigma_mm", "robot_orientation_sigma_urad", "tof_sigma_us"});
   set(f.tof_points, d.integer(t, w, "tof_points", 10, 10000));
   set(f.peakups, d.integer(t, w, "peakups", 1, 9));
   if (const auto p = d.number(t, w, "peakup_water_path_mm", 1, core::kMaxWaterPathMm))
     f.peakup_water_path_mm = *p;
-  // Grids are odd (a sample at the centre) and hold at most 99 samples per pass: the sample's
-  // point index is 10000 + 1000·site + 100·pass + k (docs/fused-acquisition.md).
+  // A pass holds at most 99 samples: the sample's point index is 10000 + 1000·site + 100·pass + k
+  // (docs/fused-acquisition.md).
   const auto grid = [&](std::string_view key, int& out) {
-    if (const auto g = d.integer(t, w, key, 3, 9)) {
-      if (*g % 2 == 0) d.fail(std::string(w) + "." + std::string(key), "must be odd (3, 5, 7, 9)");
-      out = static_cast<int>(*g);
-    }
+    if (const auto g = d.integer(t, w, key, 3, 9)) out = static_cast<int>(*g);
   };
   grid("peakup_search_grid", f.peakup_search_grid);
   grid("peakup_grid", f.peakup_grid);

@@ -933,7 +933,7 @@ struct Engine::Worker {
       f.robot_position_sigma_mm = noise_position_mm;
       f.robot_orientation_sigma_urad = noise_orientation_urad;
       f.tof_sigma_us = noise_tof_us;
-      f.estimator = "fused";
+      f.estimator = proto::Estimator::fused;
     }
     std::vector<StoredRecord> sorted = records;
     std::sort(sorted.begin(), sorted.end(),
@@ -951,8 +951,7 @@ struct Engine::Worker {
     if (sol.conversion)
       for (const auto& why : sol.conversion->rejected) log_run->warn("fused solve: {}", why);
     if (!sol.fused)
-      fail("the fused solve failed: " + core::fused_error_text(sol) +
-           " (the TOF-only baseline: " +
+      fail("the fused solve failed: " + core::fused_error_text(sol) + " (the TOF-only baseline: " +
            (sol.baseline ? std::string("solved") : core::baseline_error_text(sol)) + ")");
     const core::FusedResult& fr = *sol.fused;
     log_run->info(
@@ -961,9 +960,9 @@ struct Engine::Worker {
         fr.state.tool.tcp_mm.x(), fr.state.tool.tcp_mm.y(), fr.state.tool.tcp_mm.z(),
         fr.sigma.tcp_axial_sigma_mm, fr.sigma.tcp_lateral_sigma_mm.x(),
         fr.sigma.tcp_lateral_sigma_mm.y(), fr.sigma.axis_sigma_deg,
-        sol.baseline ? fmt::format(" (TOF-only axis σ {:.4f}°)",
-                                   sol.baseline->uncertainty.axis_sigma_deg)
-                     : std::string());
+        sol.baseline
+            ? fmt::format(" (TOF-only axis σ {:.4f}°)", sol.baseline->uncertainty.axis_sigma_deg)
+            : std::string());
     return core::result_json(sol, /*tof_offset_given=*/true);
   }
 
@@ -1017,9 +1016,10 @@ struct Engine::Worker {
     log_run->info(
         "{}solved from {} records: TCP ({:.4f}, {:.4f}, {:.4f}) mm ± ({:.4f}, {:.4f}, "
         "{:.4f}), axis σ {:.4f}°, RMS {:.4f} mm{}",
-        routine == "fused" ? "TOF-only baseline " : "", res->points_used, res->tool.tcp_mm.x(), res->tool.tcp_mm.y(), res->tool.tcp_mm.z(),
-        res->uncertainty.tcp_sigma_mm.x(), res->uncertainty.tcp_sigma_mm.y(),
-        res->uncertainty.tcp_sigma_mm.z(), res->uncertainty.axis_sigma_deg, res->rms_residual_mm,
+        routine == "fused" ? "TOF-only baseline " : "", res->points_used, res->tool.tcp_mm.x(),
+        res->tool.tcp_mm.y(), res->tool.tcp_mm.z(), res->uncertainty.tcp_sigma_mm.x(),
+        res->uncertainty.tcp_sigma_mm.y(), res->uncertainty.tcp_sigma_mm.z(),
+        res->uncertainty.axis_sigma_deg, res->rms_residual_mm,
         res->converged ? "" : " (NOT converged)");
     if (auto w = e.store_->put_result(run_id, j); !w) fail("store: " + e.store_->last_error());
     return j;
@@ -1135,10 +1135,10 @@ struct Engine::Worker {
   }
   int planned_samples() const {
     const auto& f = cfg.fused;
-    const int peak = f.peakup_search_grid * f.peakup_search_grid +
-                     f.peakups * f.peakup_grid * f.peakup_grid;
-    const int edge = 2 * static_cast<int>(edge_paths_mm().size() * f.edge_spins_deg.size()) *
-                     f.edge_scan_points;
+    const int peak =
+        f.peakup_search_grid * f.peakup_search_grid + f.peakups * f.peakup_grid * f.peakup_grid;
+    const int edge =
+        2 * static_cast<int>(edge_paths_mm().size() * f.edge_spins_deg.size()) * f.edge_scan_points;
     return peak + edge;
   }
 
@@ -1159,7 +1159,8 @@ struct Engine::Worker {
     const core::signal::Gate g = gate_for(water_path_mm);
     core::signal::AScan scan = acquire_covering(g);
     core::signal::TofOptions to = amp_est->options();
-    to.gate = core::signal::Gate{std::max(g.start_us, scan.t0_us), std::min(g.end_us, scan.end_us())};
+    to.gate =
+        core::signal::Gate{std::max(g.start_us, scan.t0_us), std::min(g.end_us, scan.end_us())};
     amp_est->set_options(to);
     auto r = amp_est->estimate(scan);
     if (!r) fail("amplitude estimation failed: " + r.error().message());
@@ -1281,23 +1282,26 @@ struct Engine::Worker {
         bool centred = false;
         if (fit) {
           a = (fit->record.base_T_flange.linear().transpose() * minus_n).normalized();
-          const double moved = std::atan2(a.cross(tool_estimate.axis).norm(),
-                                          a.dot(tool_estimate.axis)) * core::kRadToDeg;
+          const double moved =
+              std::atan2(a.cross(tool_estimate.axis).norm(), a.dot(tool_estimate.axis)) *
+              core::kRadToDeg;
           centred = moved <= 0.5 * half && !search;
           site_axis = a;
-          log_run->info("peak-up {} pass {}: peak {:.4f}° from the pass centre (σ {:.4f}°), {} "
-                        "samples{}",
-                        site.index, pass + 1, moved,
-                        std::sqrt(fit->fit.covariance_rad2.trace()) * core::kRadToDeg,
-                        fit->samples, centred ? "" : "; another pass centred on it");
+          log_run->info(
+              "peak-up {} pass {}: peak {:.4f}° from the pass centre (σ {:.4f}°), {} "
+              "samples{}",
+              site.index, pass + 1, moved,
+              std::sqrt(fit->fit.covariance_rad2.trace()) * core::kRadToDeg, fit->samples,
+              centred ? "" : "; another pass centred on it");
         } else {
           // No peak bracketed: centre the next pass on the strongest sample.
           const auto best = std::max_element(amps.begin(), amps.end()) - amps.begin();
           if (amps.empty()) break;
           a = (poses[static_cast<std::size_t>(best)].linear().transpose() * minus_n).normalized();
-          log_run->warn("peak-up {} pass {}: no peak fitted ({}); recentring on the strongest "
-                        "sample",
-                        site.index, pass + 1, fit.error().message());
+          log_run->warn(
+              "peak-up {} pass {}: no peak fitted ({}); recentring on the strongest "
+              "sample",
+              site.index, pass + 1, fit.error().message());
         }
         tool_estimate.axis = a;
         if (centred) break;
@@ -1326,8 +1330,8 @@ struct Engine::Worker {
            " (check plane.board_*, fused.edge_water_paths_mm, the robot's reach)");
     for (const auto& sc : *scans) {
       const int n = static_cast<int>(sc.poses.size());
-      const std::string name = "edge crossing " + std::to_string(sc.index + 1) + "/" +
-                               std::to_string(scans->size());
+      const std::string name =
+          "edge crossing " + std::to_string(sc.index + 1) + "/" + std::to_string(scans->size());
       for (int k = 0; k < n; ++k)
         take_sample(kEdgeBase + 100 * sc.index + k, sc.poses[static_cast<std::size_t>(k)], "edge",
                     sc.index, static_cast<int>(sc.edge), sc.water_path_mm,
@@ -1586,8 +1590,8 @@ std::expected<std::string, CommandError> Engine::start(const StartOptions& o) {
   if (routine != "fused" && routine != "tof")
     return std::unexpected(
         CommandError{"bad_argument", "routine must be fused or tof, not '" + routine + "'"});
-  const int n = o.points.value_or(routine == "fused" ? config_.fused.tof_points
-                                                     : config_.acquisition.points);
+  const int n =
+      o.points.value_or(routine == "fused" ? config_.fused.tof_points : config_.acquisition.points);
   if (n < 6 || n > 10000)
     return std::unexpected(CommandError{"bad_argument",
                                         "points must be 6..10000 (the solver "

@@ -187,7 +187,8 @@ std::expected<std::unique_ptr<Store>, std::error_code> Store::open(
     Stmt info(s->db_, "PRAGMA table_info(records)");
     while (info.ok() && info.step() == SQLITE_ROW) has_grp = has_grp || info.text(1) == "grp";
     if (!has_grp) {
-      if (auto r = s->exec("ALTER TABLE records ADD COLUMN grp INTEGER"); !r) return bail(r.error());
+      if (auto r = s->exec("ALTER TABLE records ADD COLUMN grp INTEGER"); !r)
+        return bail(r.error());
       if (auto r = s->exec("ALTER TABLE records ADD COLUMN edge INTEGER"); !r)
         return bail(r.error());
     }
@@ -272,11 +273,12 @@ std::expected<std::vector<RunRow>, std::error_code> Store::runs(int limit) const
 std::expected<void, std::error_code> Store::insert_record(const StoredRecord& r) {
   std::lock_guard lock(mutex_);
   // One statement = one (autocommit) transaction: durable when step() returns.
-  Stmt s(db_,
-         "INSERT INTO records (run_id, point, kind, x_mm, y_mm, z_mm, rx_deg, ry_deg, rz_deg, "
-         "j1_deg, j2_deg, j3_deg, j4_deg, j5_deg, j6_deg, tof_us, amplitude_v, snr_db, status, "
-         "attempts, time, grp, edge) VALUES (?1,?2,?3,?4,?5,?6,?7,?8,?9,?10,?11,?12,?13,?14,?15,?16,"
-         "?17,?18,?19,?20,?21,?22,?23)");
+  Stmt s(
+      db_,
+      "INSERT INTO records (run_id, point, kind, x_mm, y_mm, z_mm, rx_deg, ry_deg, rz_deg, "
+      "j1_deg, j2_deg, j3_deg, j4_deg, j5_deg, j6_deg, tof_us, amplitude_v, snr_db, status, "
+      "attempts, time, grp, edge) VALUES (?1,?2,?3,?4,?5,?6,?7,?8,?9,?10,?11,?12,?13,?14,?15,?16,"
+      "?17,?18,?19,?20,?21,?22,?23)");
   if (!s.ok()) return std::unexpected(fail(store_errc::sql_error, "prepare insert_record"));
   s.bind(1, r.run_id).bind(2, r.point).bind(3, r.kind);
   s.bind(4, r.flange.x_mm).bind(5, r.flange.y_mm).bind(6, r.flange.z_mm);

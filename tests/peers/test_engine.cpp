@@ -210,6 +210,7 @@ TEST(Engine, TheFusedRoutineFindsTheWholeToolWhereTofAloneCannot) {
   // σ ≈ 0.5° / 0.6 mm (docs/accuracy.md): a fused estimator that regressed to TOF-only accuracy
   // fails here with near certainty.
   Cell cell([](sim::WorldConfig& w) {
+    w.transducer.focal_length_mm = 133.0;  // the paper's V324-SU-F5.25IN (config/simcell.toml)
     w.arm.dh_length_sigma_mm = 0;
     w.arm.dh_angle_sigma_deg = 0;
   });
@@ -221,7 +222,8 @@ TEST(Engine, TheFusedRoutineFindsTheWholeToolWhereTofAloneCannot) {
   daemon::Engine engine(cfg, fast_options());
   auto id = engine.start({});
   ASSERT_TRUE(id);
-  const auto s = wait_for(engine, [](const auto& st) { return terminal(st.state); }, 600s);
+  const auto s = wait_for(
+      engine, [](const auto& st) { return terminal(st.state); }, 600s);
   ASSERT_EQ(s.state, daemon::RunState::done) << s.last_error;
   auto res = engine.result(*id);
   ASSERT_TRUE(res);
@@ -239,8 +241,10 @@ TEST(Engine, TheFusedRoutineFindsTheWholeToolWhereTofAloneCannot) {
   EXPECT_LT(std::abs(axial), 0.06);
   // Its σ are honest: the truth within 4σ of each reported quantity.
   EXPECT_LT(angle_deg(axis, a_true), 4 * r.at("axis_sigma_deg").get<double>() + 1e-4);
-  for (int i = 0; i < 3; ++i)
-    EXPECT_LT(std::abs(err(i)), 4 * r.at("tcp_sigma_mm").at(i).get<double>() + 1e-4) << i;
+  for (std::size_t i = 0; i < 3; ++i)
+    EXPECT_LT(std::abs(err(static_cast<Eigen::Index>(i))),
+              4 * r.at("tcp_sigma_mm").at(i).get<double>() + 1e-4)
+        << i;
   // Far better than the TOF-only solve of the same run, which is reported beside it.
   const json& b = r.at("baseline_tof_only");
   EXPECT_GT(b.at("axis_sigma_deg").get<double>(), 10 * r.at("axis_sigma_deg").get<double>());

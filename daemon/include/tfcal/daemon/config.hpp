@@ -33,10 +33,10 @@ struct RobotSection {
 };
 
 struct PulserSection {
-  std::filesystem::path config_file;   ///< pulser config (serial table or manual), relative to the
-                                       ///< daemon config's folder
-  std::string device_override;         ///< serial device (e.g. the simulator's pty link); "" = file's
-  proto::PulserSettings settings;      ///< applied and read back during prepare
+  std::filesystem::path config_file;  ///< pulser config (serial table or manual), relative to the
+                                      ///< daemon config's folder
+  std::string device_override;     ///< serial device (e.g. the simulator's pty link); "" = file's
+  proto::PulserSettings settings;  ///< applied and read back during prepare
 };
 
 struct DigitizerSection {
@@ -50,17 +50,17 @@ struct DigitizerSection {
 };
 
 struct TofSection {
-  std::string method = "model_fit";          ///< core::signal::parse_tof_method names
-  std::optional<double> gate_start_us;       ///< both or neither: search window
+  std::string method = "model_fit";     ///< core::signal::parse_tof_method names
+  std::optional<double> gate_start_us;  ///< both or neither: search window
   std::optional<double> gate_end_us;
   double detection_margin_db = 15.0;
-  int no_echo_retries = 2;                   ///< re-acquisitions before a point is skipped
+  int no_echo_retries = 2;  ///< re-acquisitions before a point is skipped
 };
 
 /// The reflector: a plane given directly, or fitted (TLS) to contact points from a CSV.
 struct PlaneSection {
-  std::optional<core::Plane> plane;             ///< n·x + d = 0 in the base frame
-  std::filesystem::path contact_points_csv;     ///< x_mm,y_mm,z_mm; used when plane is absent
+  std::optional<core::Plane> plane;               ///< n·x + d = 0 in the base frame
+  std::filesystem::path contact_points_csv;       ///< x_mm,y_mm,z_mm; used when plane is absent
   Eigen::Vector3d board_centre_mm{800, 0, -600};  ///< board outline, for planning
   Eigen::Vector3d board_x_axis{1, 0, 0};
   double board_width_mm = 300, board_height_mm = 200;
@@ -70,14 +70,14 @@ struct ProbeSection {
   double frequency_mhz = 25.0;
   double element_diameter_mm = 6.35;
   std::optional<double> focal_length_mm = 133.0;  ///< absent: flat probe
-  double tilt_acceptance_deg = 1.0;                ///< largest beam tilt the plan uses
+  double tilt_acceptance_deg = 1.0;               ///< largest beam tilt the plan uses
   double water_path_min_mm = 40.0, water_path_max_mm = 100.0;
 };
 
 struct WaterSection {
-  std::optional<double> temperature_c;           ///< → Marczak sound speed
-  std::optional<double> sound_speed_mm_per_us;   ///< or given directly (exactly one of the two)
-  double tof_offset_us = 0.0;                    ///< t0 subtracted from every TOF
+  std::optional<double> temperature_c;          ///< → Marczak sound speed
+  std::optional<double> sound_speed_mm_per_us;  ///< or given directly (exactly one of the two)
+  double tof_offset_us = 0.0;                   ///< t0 subtracted from every TOF
 };
 
 /// The calibration routine: "fused" (TOF on the plane + amplitude peak-ups + board-edge crossings,
@@ -86,27 +86,27 @@ struct AcquisitionSection {
   std::string routine = "fused";
   int points = 100;  ///< TOF points of the "tof" routine (the "fused" one uses fused.tof_points)
   std::uint64_t seed = 1;
-  double edge_margin_mm = 20.0;   ///< incidence points this far inside the board outline
-  double approach_mm = 50.0;      ///< approach/retract height above the first/last point
+  double edge_margin_mm = 20.0;  ///< incidence points this far inside the board outline
+  double approach_mm = 50.0;     ///< approach/retract height above the first/last point
 };
 
 /// The fused routine's stages (docs/fused-acquisition.md). Peak-up and edge samples are single
 /// acquisitions (no no-echo retries: an edge scan's off-board samples have no echo by design).
 struct FusedSection {
-  int tof_points = 30;                 ///< TOF-on-plane records (the axial TCP, the first tool)
-  int peakups = 4;                     ///< peak-up sites, spins k·360/peakups about the beam
+  int tof_points = 30;  ///< TOF-on-plane records (the axial TCP, the first tool)
+  int peakups = 4;      ///< peak-up sites, spins k·360/peakups about the beam
   std::optional<double> peakup_water_path_mm;  ///< default: the focal length (flat: range mid)
-  int peakup_search_grid = 7;          ///< the first site's search pass: grid × grid tilts …
+  int peakup_search_grid = 7;  ///< the first site's search pass: grid × grid tilts …
   double peakup_search_half_range_deg = 1.5;  ///< … over ±this
-  int peakup_grid = 5;                 ///< every site's fine pass
+  int peakup_grid = 5;                        ///< every site's fine pass
   double peakup_half_range_deg = 0.6;
-  int peakup_max_passes = 3;           ///< per site (a pass whose peak is off-centre is redone)
+  int peakup_max_passes = 3;  ///< per site (a pass whose peak is off-centre is redone)
   std::vector<double> edge_water_paths_mm;  ///< default: focus and focus − 10 mm
   std::vector<double> edge_spins_deg{0, 90, 180, 270};
   double edge_scan_half_length_mm = 2.5;
   int edge_scan_points = 21;
-  double edge_spread_mm = 40.0;        ///< crossings of one edge spread over ±this along it
-  double robot_position_sigma_mm = 0.011;    ///< the noise model of the joint estimator
+  double edge_spread_mm = 40.0;            ///< crossings of one edge spread over ±this along it
+  double robot_position_sigma_mm = 0.011;  ///< the noise model of the joint estimator
   double robot_orientation_sigma_urad = 25.0;
   double tof_sigma_us = 0.0003;
 };
@@ -123,7 +123,7 @@ struct StoreSection {
 struct ServerSection {
   std::string address = "127.0.0.1";
   int port = 5030;
-  std::string auth_token;          ///< "" = control verbs from loopback only
+  std::string auth_token;  ///< "" = control verbs from loopback only
   std::size_t max_line_bytes = 4096;
   int max_clients = 64;
   std::chrono::milliseconds idle_timeout{300000};

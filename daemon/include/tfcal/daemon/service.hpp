@@ -15,16 +15,26 @@ namespace tfcal::daemon {
 
 /// idle → preparing → acquiring k/N → solving → verifying → done | failed | aborted | interrupted.
 /// paused: a recoverable fault (link drop being retried, e-stop) holds the run.
-enum class RunState { idle, preparing, acquiring, solving, verifying, paused, done, failed, aborted,
-                      interrupted };
+enum class RunState {
+  idle,
+  preparing,
+  acquiring,
+  solving,
+  verifying,
+  paused,
+  done,
+  failed,
+  aborted,
+  interrupted
+};
 std::string_view to_string(RunState s);
 
 struct DeviceHealth {
   std::string role;      ///< "robot", "pulser", "digitizer"
   std::string endpoint;  ///< "127.0.0.1:5020", "/dev/pts/3", …
   bool ok = false;
-  std::string detail;                 ///< last error in words, "" when ok
-  std::optional<double> link_age_s;   ///< since the last successful exchange
+  std::string detail;                ///< last error in words, "" when ok
+  std::optional<double> link_age_s;  ///< since the last successful exchange
 };
 
 struct PointProgress {
@@ -36,13 +46,13 @@ struct PointProgress {
 struct StatusSnapshot {
   std::string cell;
   RunState state = RunState::idle;
-  std::string run_id;        ///< "" before the first run
-  int points_done = 0;       ///< k: measured + skipped
-  int points_total = 0;      ///< N
+  std::string run_id;    ///< "" before the first run
+  int points_done = 0;   ///< k: measured + skipped
+  int points_total = 0;  ///< N
   int current_point = -1;
   std::optional<double> eta_s;
-  std::string phase;         ///< free text: "moving to point 12", "verifying 3/20", …
-  std::string last_error;    ///< reason of the last failure / pause, "" if none
+  std::string phase;       ///< free text: "moving to point 12", "verifying 3/20", …
+  std::string last_error;  ///< reason of the last failure / pause, "" if none
   std::optional<PointProgress> last_point;
   std::vector<DeviceHealth> devices;
   std::uint64_t sequence = 0;  ///< bumps on every change
@@ -65,7 +75,7 @@ struct StartOptions {
   /// TOF points; default: acquisition.points ("tof") or fused.tof_points ("fused").
   std::optional<int> points;
   std::optional<std::string> routine;  ///< "fused" or "tof"; default: acquisition.routine
-  std::string origin = "protocol";  ///< "protocol", "pendant", …
+  std::string origin = "protocol";     ///< "protocol", "pendant", …
 };
 
 class CalibrationService {
