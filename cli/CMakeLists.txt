@@ -1,7 +1,8 @@
 add_library(tfcal_cli_lib STATIC
   args.cpp
   client.cpp
-  commands.cpp)
+  commands.cpp
+  result_view.cpp)  # the human view of a combined (fused + TOF-only) result
 target_include_directories(tfcal_cli_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tfcal_cli_lib PUBLIC tfcal_core tfcal_synthetic nlohmann_json::nlohmann_json CLI11::CLI11
   Boost::headers Threads::Threads)

@@ -17,6 +17,7 @@
 #include <sstream>
 #include <thread>
 
+#include "result_view.hpp"
 #include "tfcal/proto/line_protocol.hpp"
 
 namespace tfcal::cli {
@@ -228,34 +229,6 @@ std::string vec_text(const json& v, int precision) {
   return o.str();
 }
 
-void print_result(const json& r, std::ostream& out) {
-  out << "run " << str(r, "run_id") << "\n";
-  if (r.contains("tcp_mm")) {
-    out << "  TCP  " << vec_text(r["tcp_mm"], 3) << " mm";
-    if (r.contains("tcp_sigma_mm")) out << "   sigma " << vec_text(r["tcp_sigma_mm"], 3) << " mm";
-    out << "\n";
-  }
-  if (r.contains("axis")) {
-    out << "  axis " << vec_text(r["axis"], 5);
-    if (r.contains("axis_sigma_deg"))
-      out << "   sigma " << vec_text(r["axis_sigma_deg"], 4) << " deg";
-    out << "\n";
-  }
-  for (const char* k : {"rms_residual_mm", "points_used", "converged"}) {
-    if (r.contains(k)) out << "  " << k << " " << r[k].dump() << "\n";
-  }
-  if (r.contains("verification") && r["verification"].is_object()) {
-    const auto& v = r["verification"];
-    for (const char* k : {"gain_db_mean", "mean_gain_db", "gain_db"}) {
-      if (v.contains(k) && v[k].is_number()) {
-        out << "  verification gain " << std::fixed << std::setprecision(2) << v[k].get<double>()
-            << " dB\n";
-        break;
-      }
-    }
-  }
-}
-
 /// Polls STATUS until the run `run_id` ("" = whichever becomes active) ends; prints progress.
 int follow(Connection& c, const std::string& run_id, bool once, std::ostream& out) {
   const bool tty = &out == &std::cout && ::isatty(STDOUT_FILENO);
@@ -289,6 +262,38 @@ int follow(Connection& c, const std::string& run_id, bool once, std::ostream& ou
 }
 
 }  // namespace
+
+void print_result(const json& r, std::ostream& out) {
+  out << "run " << str(r, "run_id") << "\n";
+  if (is_combined_result(r)) {
+    print_combined_result(r, out);  // the same view as `tfcal solve` on fused records
+  } else {
+    if (r.contains("tcp_mm")) {
+      out << "  TCP  " << vec_text(r["tcp_mm"], 3) << " mm";
+      if (r.contains("tcp_sigma_mm")) out << "   sigma " << vec_text(r["tcp_sigma_mm"], 3) << " mm";
+      out << "\n";
+    }
+    if (r.contains("axis")) {
+      out << "  axis " << vec_text(r["axis"], 5);
+      if (r.contains("axis_sigma_deg"))
+        out << "   sigma " << vec_text(r["axis_sigma_deg"], 4) << " deg";
+      out << "\n";
+    }
+    for (const char* k : {"rms_residual_mm", "points_used", "converged"}) {
+      if (r.contains(k)) out << "  " << k << " " << r[k].dump() << "\n";
+    }
+  }
+  if (r.contains("verification") && r["verification"].is_object()) {
+    const auto& v = r["verification"];
+    for (const char* k : {"gain_db_mean", "mean_gain_db", "gain_db"}) {
+      if (v.contains(k) && v[k].is_number()) {
+        out << "  verification gain " << std::fixed << std::setprecision(2) << v[k].get<double>()
+            << " dB\n";
+        break;
+      }
+    }
+  }
+}
 
 std::shared_ptr<ClientCommands> add_client_commands(CLI::App& app) {
   auto c = std::make_shared<ClientCommands>();

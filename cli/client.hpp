@@ -4,11 +4,16 @@
 #include <CLI/CLI.hpp>
 #include <iosfwd>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 
 namespace tfcal::cli {
 
 struct ClientCommands;
+
+/// The human view of a RESULT object (`tfcal result`): a combined fused + TOF-only object through
+/// print_combined_result (result_view.hpp), an older TOF-only object as before.
+void print_result(const nlohmann::json& result, std::ostream& out);
 
 /// Adds the client subcommands (and their --host/--port/--timeout options) to `app`.
 std::shared_ptr<ClientCommands> add_client_commands(CLI::App& app);

@@ -11,6 +11,7 @@
 #include <fstream>
 #include "args.hpp"
 #include "client.hpp"
+#include "result_view.hpp"
 #include "tfcal/core/calibration.hpp"
 #include "tfcal/core/errors.hpp"
 #include "tfcal/core/plane.hpp"
@@ -57,6 +58,10 @@ struct SolveArgs {
   std::string nominal_axis = "0,0,1";
   bool json = false;
   bool no_slsqp = false;
+  std::string estimator;  ///< "fused" | "tof_only" | "" (the file's, else by the record kinds)
+  std::optional<double> robot_position_sigma_mm;       ///< fused noise model, CSV input only
+  std::optional<double> robot_orientation_sigma_urad;  ///< fused noise model, CSV input only
+  std::optional<double> tof_sigma_us;                  ///< fused noise model, CSV input only
 };
 
 struct SynthArgs {
@@ -92,49 +97,65 @@ struct PlaneArgs {
   bool json = false;
 };
 
-core::CalibrationProblem problem_from_options(const SolveArgs& a) {
+// The records CSV and the options as a problem file, so that CSV input and --problem go through
+// the same conversions (core/problem.hpp): the same doubles as the options give.
+proto::ProblemFile file_from_options(const SolveArgs& a) {
   if (a.records.empty() || a.plane.empty())
     throw BadInput{"--records and --plane are required (or --problem FILE)"};
-  core::CalibrationProblem pb;
+  proto::ProblemFile f;
   const auto plane = parse_vector<4>(a.plane, "--plane");
-  pb.plane.normal = plane.head<3>();
-  pb.plane.d = plane(3);
-  if (pb.plane.normal.norm() < 1e-9) throw BadInput{"--plane: the normal (NX,NY,NZ) is zero"};
+  if (plane.head<3>().norm() < 1e-9) throw BadInput{"--plane: the normal (NX,NY,NZ) is zero"};
+  f.plane = {plane(0), plane(1), plane(2), plane(3)};
   if (a.sound_speed && a.water_temp)
     throw BadInput{"give either --sound-speed or --water-temp, not both"};
   if (a.sound_speed) {
     if (!(*a.sound_speed > 0.5 && *a.sound_speed < 10.0))
       throw BadInput{"--sound-speed: " + std::to_string(*a.sound_speed) +
                      " mm/us is outside 0.5..10 mm/us (water is about 1.48)"};
-    pb.sound_speed_mm_per_us = *a.sound_speed;
+    f.sound_speed_mm_per_us = *a.sound_speed;
   } else if (a.water_temp) {
     if (!(*a.water_temp >= core::kMarczakMinTempC && *a.water_temp <= core::kMarczakMaxTempC))
       throw BadInput{"--water-temp: " + std::to_string(*a.water_temp) +
                      " C is outside the Marczak formula's range 0..95 C"};
-    pb.sound_speed_mm_per_us = core::water_sound_speed_marczak(*a.water_temp);
+    f.sound_speed_mm_per_us = core::water_sound_speed_marczak(*a.water_temp);
   } else {
     throw BadInput{"one of --sound-speed MM_PER_US or --water-temp C is required"};
   }
-  pb.tof_offset_us = a.tof_offset.value_or(0.0);
-  pb.nominal.tcp_mm = parse_vector<3>(a.nominal_tcp, "--nominal-tcp");
-  pb.nominal.axis = parse_vector<3>(a.nominal_axis, "--nominal-axis");
-  if (pb.nominal.axis.norm() < 1e-9) throw BadInput{"--nominal-axis: the axis is zero"};
+  f.tof_offset_us = a.tof_offset.value_or(0.0);
+  const auto tcp = parse_vector<3>(a.nominal_tcp, "--nominal-tcp");
+  const auto axis = parse_vector<3>(a.nominal_axis, "--nominal-axis");
+  if (axis.norm() < 1e-9) throw BadInput{"--nominal-axis: the axis is zero"};
+  f.nominal_tcp_mm = {tcp(0), tcp(1), tcp(2)};
+  f.nominal_axis = {axis(0), axis(1), axis(2)};
+  const auto sigma = [](const std::optional<double>& v, const char* option) {
+    if (v && !(*v >= 0)) throw BadInput{std::string(option) + ": a sigma must be >= 0"};
+    return v;
+  };
+  f.robot_position_sigma_mm = sigma(a.robot_position_sigma_mm, "--robot-position-sigma-mm");
+  f.robot_orientation_sigma_urad =
+      sigma(a.robot_orientation_sigma_urad, "--robot-orientation-sigma-urad");
+  f.tof_sigma_us = sigma(a.tof_sigma_us, "--tof-sigma-us");
 
   auto text = read_file(a.records);
   if (!text) throw BadInput{text.error()};
   auto recs = proto::parse_records_csv(*text);
   if (!recs) throw BadInput{a.records + ": " + recs.error().to_string()};
-  pb.records = core::to_tof_records(*recs);
-  return pb;
+  f.records = std::move(*recs);
+  return f;
 }
 
 // A calibration-problem file (docs/problem-format.md), e.g. exported from a tfcald run.
-core::CalibrationProblem problem_from_file(const SolveArgs& a) {
+proto::ProblemFile file_from_problem(const SolveArgs& a) {
   if (a.sound_speed || a.water_temp || a.tof_offset || a.nominal_tcp != "0,0,0" ||
       a.nominal_axis != "0,0,1")
     throw BadInput{
         "--problem: the file carries the sound speed, TOF offset and nominal tool; "
         "do not give --sound-speed, --water-temp, --tof-offset or --nominal-* too"};
+  if (a.robot_position_sigma_mm || a.robot_orientation_sigma_urad || a.tof_sigma_us)
+    throw BadInput{
+        "--problem: the file carries the noise model (robot_position_sigma_mm, "
+        "robot_orientation_sigma_urad, tof_sigma_us keys); do not give the --*-sigma-* options "
+        "too"};
   if (!a.records.empty() || !a.plane.empty())
     throw BadInput{"--problem replaces --records and --plane: give one or the other"};
   const std::string& path = a.problem;
@@ -142,14 +163,64 @@ core::CalibrationProblem problem_from_file(const SolveArgs& a) {
   if (!text) throw BadInput{text.error()};
   auto file = proto::parse_problem(*text);
   if (!file) throw BadInput{path + ": " + file.error().to_string()};
-  return core::to_calibration_problem(*file);
+  return *file;
+}
+
+void tof_offset_note(const SolveArgs& a, bool tof_offset_given, std::ostream& err) {
+  if (!tof_offset_given && !a.json)
+    err << "tfcal solve: note: no --tof-offset given, so t0 = 0 us is assumed; a real TOF offset "
+           "t0 moves the TCP by c*t0/2 along the beam (z) and cannot be told apart from it\n";
+}
+
+// Records with peak-up or edge samples (or --estimator fused): the fused solve and the TOF-only
+// baseline of the tof records, side by side (core::solve_problem_file: the daemon's path too).
+int cmd_solve_fused(const SolveArgs& a, const proto::ProblemFile& file,
+                    std::optional<proto::Estimator> estimator, std::ostream& out,
+                    std::ostream& err) {
+  const std::string& source = a.problem.empty() ? a.records : a.problem;
+  core::SolveOptions opts;
+  opts.run_slsqp = !a.no_slsqp;
+  const core::FileSolution sol = core::solve_problem_file(file, estimator, opts);
+  const bool fused_chosen = sol.estimator == proto::Estimator::fused;
+  if (fused_chosen && !sol.fused) throw BadInput{source + ": " + core::fused_error_text(sol)};
+  if (!fused_chosen && !sol.baseline)
+    throw BadInput{source + ": " + core::baseline_error_text(sol)};
+  const bool tof_offset_given = a.tof_offset.has_value() || !a.problem.empty();
+  const json j = core::result_json(sol, tof_offset_given);
+  if (a.json) {
+    out << j.dump() << '\n';
+  } else {
+    print_combined_result(j, out);
+  }
+  tof_offset_note(a, tof_offset_given, err);
+  if (fused_chosen && !sol.fused->converged) {
+    err << "tfcal solve: " << source << ": the fused solve did not converge in "
+        << sol.fused->iterations << " iterations\n";
+    return kExitCheckFailed;
+  }
+  if (!fused_chosen && !sol.baseline->converged) {
+    err << "tfcal solve: " << source << ": the TOF-only solution failed its checks (see "
+        << "slsqp and reduced_hessian_positive in --json)\n";
+    return kExitCheckFailed;
+  }
+  return kExitOk;
 }
 
 int cmd_solve(const SolveArgs& a, std::ostream& out, std::ostream& err) {
-  const core::CalibrationProblem pb =
-      a.problem.empty() ? problem_from_options(a) : problem_from_file(a);
-  const std::string& source = a.problem.empty() ? a.records : a.problem;
+  std::optional<proto::Estimator> estimator;
+  if (!a.estimator.empty()) {
+    estimator = proto::parse_estimator(a.estimator);
+    if (!estimator)
+      throw BadInput{"--estimator: unknown '" + a.estimator + "' (fused or tof_only)"};
+  }
+  const proto::ProblemFile file = a.problem.empty() ? file_from_options(a) : file_from_problem(a);
+  if (estimator.value_or(core::file_estimator(file)) == proto::Estimator::fused ||
+      core::has_fused_records(file))
+    return cmd_solve_fused(a, file, estimator, out, err);
 
+  // TOF records only, TOF-only estimator: the paper's solve, output as it always was.
+  const core::CalibrationProblem pb = core::to_calibration_problem(file);
+  const std::string& source = a.problem.empty() ? a.records : a.problem;
   core::SolveOptions opts;
   opts.run_slsqp = !a.no_slsqp;
   auto res = core::solve_calibration(pb, opts);
@@ -207,9 +278,7 @@ int cmd_solve(const SolveArgs& a, std::ostream& out, std::ostream& err) {
     out << std::scientific << std::setprecision(3) << "  reduced Hessian min eigenvalue "
         << r.reduced_hessian_min_eig << '\n';
   }
-  if (!tof_offset_given && !a.json)
-    err << "tfcal solve: note: no --tof-offset given, so t0 = 0 us is assumed; a real TOF offset "
-           "t0 moves the TCP by c*t0/2 along the beam (z) and cannot be told apart from it\n";
+  tof_offset_note(a, tof_offset_given, err);
   if (!r.converged) {
     std::string why;
     if (opts.run_slsqp && !r.slsqp_agrees) why = "SLSQP disagrees with the exact solution";
@@ -443,7 +512,9 @@ void register_commands(CLI::App& app, Commands& c) {
 
   SolveArgs& sa = c.sa;
   auto* solve = c.solve =
-      app.add_subcommand("solve", "solve the tool frame from recorded plane echoes");
+      app.add_subcommand("solve",
+                         "solve the tool frame from recorded plane echoes (and peak-up and edge "
+                         "samples: the fused solve beside the TOF-only one)");
   solve->add_option("--problem", sa.problem,
                     "calibration-problem file (docs/problem-format.md) to replay, instead of "
                     "--records and --plane");
@@ -458,6 +529,15 @@ void register_commands(CLI::App& app, Commands& c) {
                     "nominal beam axis AX,AY,AZ (default 0,0,1)");
   solve->add_flag("--json", sa.json, "print one JSON object");
   solve->add_flag("--no-slsqp", sa.no_slsqp, "skip the SLSQP cross-check");
+  solve->add_option("--estimator", sa.estimator,
+                    "fused or tof_only: whose tool is the result (default: fused when the records "
+                    "include peakup/edge samples, else tof_only)");
+  solve->add_option("--robot-position-sigma-mm", sa.robot_position_sigma_mm,
+                    "fused noise model: robot position 1 sigma per axis [mm] (0.011)");
+  solve->add_option("--robot-orientation-sigma-urad", sa.robot_orientation_sigma_urad,
+                    "fused noise model: robot orientation 1 sigma per axis [urad] (25)");
+  solve->add_option("--tof-sigma-us", sa.tof_sigma_us,
+                    "fused noise model: round-trip TOF 1 sigma [us] (0.0003)");
 
   SynthArgs& ya = c.ya;
   auto* synth = c.synth =
