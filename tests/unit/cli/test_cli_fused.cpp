@@ -192,6 +192,23 @@ TEST_F(CliFused, TofOnlyRecordsKeepTodaysJson) {
   EXPECT_EQ(t.out, r.out);
 }
 
+// --estimator fused on TOF records alone: the joint estimator over the same records must land on
+// the paper's solution (its own weights differ slightly: to a small fraction of σ).
+TEST_F(CliFused, FusedOnTofRecordsAloneAgreesWithTheTofSolve) {
+  const std::string example = std::string(TFCAL_SOURCE_DIR) + "/config/examples/records.csv";
+  const CliRun r = run_cli({"solve", "--records", example, "--plane", "0,0,1,600", "--water-temp",
+                            "20", "--json", "--estimator", "fused"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const json j = json::parse(r.out);
+  EXPECT_EQ(j["estimator"], "fused");
+  EXPECT_EQ(j["fused"]["records"]["peakup"], 0);
+  const json& b = j["baseline_tof_only"];
+  for (std::size_t i = 0; i < 3; ++i)
+    EXPECT_NEAR(j["tcp_mm"][i].get<double>(), b["tcp_mm"][i].get<double>(),
+                0.01 * b["tcp_sigma_mm"][i].get<double>())
+        << i;
+}
+
 TEST_F(CliFused, BadInputNamesWhat) {
   const Files f = fused_csv(44);
   CliRun r = run_cli(with(f.args, {"--estimator", "best"}));
