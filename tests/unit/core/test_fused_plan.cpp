@@ -156,6 +156,7 @@ TEST(FusedPlan, EdgeScansCrossThePredictedEdgeAtZeroAndRunOutward) {
   EdgeScanOptions o;
   o.points = 11;
   o.half_length_mm = 2.5;
+  o.spins_deg = {0, 90, 180, 270};
   auto plan = plan_edge_scan_set(paper_board(), tool, nominal(), m, o);
   ASSERT_TRUE(plan) << plan.error().message();
   EXPECT_EQ(plan->planned_per_edge, 8);
@@ -253,11 +254,15 @@ TEST(FusedPlan, ReachFailuresAreReported) {
   // counts add up.
   RobotModel j1 = m;
   j1.limits[0].max_rad = 3.7 * kDegToRad + margin;
-  auto capped = plan_edge_scan_set(paper_board(), nominal(), nominal(), j1, EdgeScanOptions{});
+  EdgeScanOptions wide;  // the layout the J1 values above were read from
+  wide.spins_deg = {0, 90, 180, 270};
+  wide.points = 21;
+  wide.half_length_mm = 2.5;
+  auto capped = plan_edge_scan_set(paper_board(), nominal(), nominal(), j1, wide);
   ASSERT_TRUE(capped) << capped.error().message();
   EXPECT_FALSE(capped->dropped.empty());
   EXPECT_EQ(capped->edges[1], 3u);
-  EXPECT_LT(capped->reachable[2], 8);
+  EXPECT_LT(capped->reachable[2], capped->planned_per_edge);
   EXPECT_GT(capped->reachable[2], 0);
   int dropped[4] = {0, 0, 0, 0};
   for (const std::string& d : capped->dropped) {
@@ -266,7 +271,7 @@ TEST(FusedPlan, ReachFailuresAreReported) {
     EXPECT_NE(d.find("unreachable"), std::string::npos) << d;
   }
   for (std::size_t e = 0; e < 4; ++e)
-    EXPECT_EQ(capped->reachable[e] + dropped[e], 8) << "edge " << e;
+    EXPECT_EQ(capped->reachable[e] + dropped[e], capped->planned_per_edge) << "edge " << e;
   for (const auto& s : capped->scans)
     for (const auto& p : s.poses) EXPECT_LE(p.q_rad[0], j1.limits[0].max_rad - margin + 1e-12);
 }
@@ -310,6 +315,7 @@ TEST(FusedPlan, DeterministicForASeed) {
   const RobotModel m = tx90xl_nominal();
   PeakupPlanOptions o;
   o.seed = 17;
+  o.peakups = 3;
   auto a = plan_peakup_sites(paper_board(), nominal(), m, o);
   auto b = plan_peakup_sites(paper_board(), nominal(), m, o);
   ASSERT_TRUE(a && b);

@@ -43,8 +43,12 @@ struct BoardEdge {
 };
 std::array<BoardEdge, 4> board_edges(const Board& board);
 
+/// The fused routine's TOF stage: how many TOF points (plan_acquisition) it takes by default
+/// (docs/fused-acquisition.md: the planning study that chose every default below).
+inline constexpr int kFusedTofPoints = 15;
+
 struct PeakupPlanOptions {
-  int peakups = 4;               ///< sites over the board, spins k·360/peakups about the beam
+  int peakups = 2;               ///< sites over the board, spins k·360/peakups about the beam
   double water_path_mm = 133.0;  ///< the focus
   double edge_margin_mm = 40.0;  ///< sites this far inside the outline
   std::uint64_t seed = 3;
@@ -53,6 +57,17 @@ struct PeakupPlanOptions {
   int max_draws_per_site = 50;  ///< redraws of a site's position before the plan fails
   double site_radius_fraction =
       0.6;  ///< first draw: sites on this fraction of the inner half-sizes
+  /// The passes the routine runs (plan_peakup_pass arguments; chosen by the planning study): the
+  /// first peak-up is one search pass about the prior axis (the nominal, or the TOF estimate),
+  /// fitted with PeakFitOptions::floor_fraction = search_floor_fraction; its fit is that
+  /// peak-up's record (it finds a peak ≤ 1° off its centre, 0.003° RMS per axis). Every later
+  /// peak-up is one fine pass centred on the current estimate.
+  int search_grid = 5;
+  double search_half_range_deg = 1.0;
+  double search_floor_fraction = 0.03;
+  int fine_grid = 4;
+  double fine_half_range_deg = 0.6;
+  /// IK seed of the first pose; plan_peakup_pass seeds from the site's joints when it has them.
   Joints seed_rad{0, 0, 1.5707963267948966, 0, 0.7853981633974483, 0};
 };
 
@@ -105,11 +120,13 @@ std::expected<PeakupPass, std::error_code> plan_peakup_pass(
 
 struct EdgeScanOptions {
   std::vector<double> water_paths_mm{133.0, 123.0};
-  std::vector<double> spins_deg{0, 90, 180, 270};
-  double half_length_mm = 2.5;  ///< scan positions s ∈ [−L, L] about the predicted crossing
-  int points = 21;
+  std::vector<double> spins_deg{0, 180};
+  double half_length_mm = 2.0;  ///< scan positions s ∈ [−L, L] about the predicted crossing
+  int points = 7;
   double along_edge_spread_mm = 40.0;  ///< crossings of one edge spread over ±this along it
   double min_singular_value = 0.05, joint_margin_deg = 5.0;
+  /// IK seed, and where the scan order starts (the nearest scan first): pass the arm's current
+  /// joints.
   Joints seed_rad{0, 0, 1.5707963267948966, 0, 0.7853981633974483, 0};
 };
 
