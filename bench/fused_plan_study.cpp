@@ -425,7 +425,7 @@ int main(int argc, char** argv) {
       "prior radius\n\n| grid | ±h [deg] | moves | prior 0.7°: RMS [deg], failures | prior 1.0°: "
       "RMS [deg], failures |\n|---|---|---|---|---|\n");
   for (const auto& [grid, half] : std::vector<std::pair<int, double>>{
-           {5, 1.0}, {5, 1.2}, {6, 1.25}, {6, 1.5}, {7, 1.2}, {7, 1.5}}) {
+           {5, 1.0}, {5, 1.2}, {5, 1.5}, {6, 1.25}, {6, 1.5}, {7, 1.2}, {7, 1.5}}) {
     const FitStats a = peakup_fit(grid, half, 0.7, true, trials);
     const FitStats b = peakup_fit(grid, half, 1.0, true, trials);
     std::printf("| %d×%d | %.2f | %d | %.4f, %.1f %% | %.4f, %.1f %% |\n", grid, grid, half,
@@ -508,7 +508,8 @@ int main(int argc, char** argv) {
       trials);
   std::printf(
       "| design | search pass: RMS [deg], failures (peak ≤ 1° off) | fine pass σ [deg/axis] | "
-      "crossing σ [mm], failures | TOF / peak-up / edge samples | peak-ups / crossings | max |s0| "
+      "crossing σ [mm], failures | TOF / peak-up / edge samples | peak-ups / crossings | max "
+      "abs(s0) "
       "[mm] | TOF-only CRLB axis, lateral | TOF + peak-up lateral σ |\n"
       "|---|---|---|---|---|---|---|---|---|\n");
   for (std::size_t i = 0; i < designs.size(); ++i) {
