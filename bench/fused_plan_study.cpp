@@ -5,7 +5,8 @@
 // real arm (core::MotionTimeModel) and the Cramér–Rao bound of the design at a plausible truth
 // (core::fused_information; robot 0.011 mm / 25 µrad, TOF 0.3 ns, per-record σ of the peak-ups
 // and crossings from a Monte Carlo of core::fit_peak / core::fit_edge on a generic lobe and edge,
-// printed). Compares the paper's 100-point TOF routine with fused designs.
+// printed). Compares the paper's 100-point TOF routine with fused designs, and solves each design
+// (core::solve_fused) on its records perturbed by the noise model.
 // Usage: tfcal_fused_plan_study [trials]   (trials of each fit Monte Carlo; default 300)
 #include <Eigen/Geometry>
 #include <cmath>
@@ -162,6 +163,8 @@ struct Outcome {
   core::ToolSigma crlb, crlb_tof_only, crlb_no_edges;
   FitStats search, fine, edge;
   double max_crossing_offset_mm = 0;
+  core::FusedProblem problem;  // noise-free records at the truth
+  core::FusedState truth_state;
   bool ok = false;
   std::string why;
 };
@@ -360,12 +363,89 @@ Outcome run_fused(const Design& d, const core::MotionTimeModel& mt, int trials) 
   out.edge_time = seq.part(mt, edge_start, seq.q.size());
   out.tof = static_cast<int>(p.tof.size());
   out.crlb = sigma_of(p, st);
+  out.problem = p;
+  out.truth_state = st;
   core::FusedProblem t = p;
   t.peakups.clear();
   t.edges.clear();
   out.crlb_tof_only = sigma_of(t, core::FusedState{truth(), 600.0, {}});
   out.ok = true;
   return out;
+}
+
+// The design solved: each record perturbed by the noise model (the arm stands at its commanded
+// pose moved by 0.011 mm / 25 µrad per axis, one draw per record; TOF + 0.3 ns; peak-up and
+// crossing + their fit σ), then core::solve_fused from the nominal tool. A check that the design
+// is solvable and reaches its bound, not a test of the fits (those are in accuracy.md).
+struct SolveStats {
+  double lat = 0, ax = 0, axis = 0;        // RMS errors: lateral per axis [mm], axial, axis [deg]
+  double lat_s = 0, ax_s = 0, axis_s = 0;  // mean reported σ
+  int runs = 0, failed = 0;
+};
+SolveStats solve_mc(const Outcome& o, int runs) {
+  SolveStats r;
+  std::mt19937_64 rng(2026);
+  std::normal_distribution<double> g(0, 1);
+  const core::FusedNoiseModel nm;
+  const Eigen::Vector3d n = board().plane.normal.normalized();
+  const Eigen::Matrix<double, 3, 2> axes = core::tangent_basis(n);
+  const core::ToolFrame tt = truth();
+  const auto arm = [&](const core::Transform& c) {
+    core::Transform a = c;
+    const Eigen::Vector3d w(g(rng), g(rng), g(rng));
+    a.linear() =
+        Eigen::AngleAxisd(nm.robot_orientation_sigma_rad * w.norm(), w.normalized()) * c.linear();
+    a.translation() += nm.robot_position_sigma_mm * Eigen::Vector3d(g(rng), g(rng), g(rng));
+    return a;
+  };
+  for (int k = 0; k < runs; ++k) {
+    core::FusedProblem p = o.problem;
+    for (auto& t : p.tof)
+      t.tof_us = tof_of(arm(t.base_T_flange), tt, p.plane) + nm.tof_sigma_us * g(rng);
+    for (auto& pk : p.peakups) {
+      // The commanded orientation at which the actual beam is normal: Exp(−δφ)·R*, then the fit.
+      const core::Transform a = arm(pk.base_T_flange);
+      const Eigen::Matrix3d back = pk.base_T_flange.linear() * a.linear().transpose();
+      const double s = std::sqrt(pk.rotation_covariance_rad2.trace() / 2);
+      const Eigen::Vector3d w = axes * Eigen::Vector2d(s * g(rng), s * g(rng));
+      pk.base_T_flange.linear() =
+          Eigen::AngleAxisd(w.norm(), w.norm() > 0 ? w.normalized() : Eigen::Vector3d::UnitX()) *
+          back * pk.base_T_flange.linear();
+    }
+    for (auto& e : p.edges) {
+      const core::EdgeLine& el = o.truth_state.edge_lines[e.edge];
+      const core::Transform a = arm(e.base_T_flange);
+      const Eigen::Vector3d orig = a * tt.tcp_mm, b = a.linear() * tt.axis;
+      const Eigen::Vector3d x = orig + (-(n.dot(orig) + p.plane.d) / n.dot(b)) * b;
+      const double ds = -(el.normal.dot(x) + el.offset_mm) / el.normal.dot(e.scan_direction);
+      e.base_T_flange = core::edge_scan_pose(e.base_T_flange, e.scan_direction,
+                                             ds + e.crossing_sigma_mm * g(rng));
+    }
+    auto f = core::solve_fused(p);
+    if (!f) {
+      ++r.failed;
+      continue;
+    }
+    const Eigen::Vector3d ax = tt.axis, err = f->state.tool.tcp_mm - tt.tcp_mm;
+    r.lat += (err - ax * ax.dot(err)).squaredNorm() / 2;
+    r.ax += ax.dot(err) * ax.dot(err);
+    const double ang =
+        std::atan2(f->state.tool.axis.cross(ax).norm(), f->state.tool.axis.dot(ax)) * kRadToDeg;
+    r.axis += ang * ang;
+    r.lat_s += f->sigma.tcp_lateral_sigma_mm.norm() / std::sqrt(2.0);
+    r.ax_s += f->sigma.tcp_axial_sigma_mm;
+    r.axis_s += f->sigma.axis_sigma_deg;
+    ++r.runs;
+  }
+  if (r.runs > 0) {
+    r.lat = std::sqrt(r.lat / r.runs);
+    r.ax = std::sqrt(r.ax / r.runs);
+    r.axis = std::sqrt(r.axis / r.runs);
+    r.lat_s /= r.runs;
+    r.ax_s /= r.runs;
+    r.axis_s /= r.runs;
+  }
+  return r;
 }
 
 std::string num(double x, int prec = 1) {
@@ -522,6 +602,20 @@ int main(int argc, char** argv) {
         100 * o.edge.failed, o.tof, o.peakup_samples, o.edge_samples, o.peakups, o.crossings,
         o.max_crossing_offset_mm, o.crlb_tof_only.axis_sigma_deg,
         o.crlb_tof_only.tcp_lateral_sigma_mm(0), o.crlb_no_edges.tcp_lateral_sigma_mm(0));
+  }
+  // The designs solved with noisy records.
+  std::printf(
+      "\nsolve_fused on the design's records perturbed by the noise model (%d runs each; lateral "
+      "per axis):\n\n| design | runs (failed) | RMS lateral [mm] | mean σ lateral | RMS axial [mm] "
+      "| "
+      "mean σ axial | RMS axis [deg] | mean σ axis |\n|---|---|---|---|---|---|---|---|\n",
+      trials / 5);
+  for (std::size_t i = 0; i < designs.size(); ++i) {
+    if (!outs[i].ok) continue;
+    const SolveStats r = solve_mc(outs[i], trials / 5);
+    std::printf("| %s | %d (%d) | %.4f | %.4f | %.5f | %.5f | %.4f | %.4f |\n",
+                designs[i].name.c_str(), r.runs, r.failed, r.lat, r.lat_s, r.ax, r.ax_s, r.axis,
+                r.axis_s);
   }
   // Sensitivity of the time to the unverified parts of the motion model.
   std::printf("\nsensitivity of the total [s] to the motion model\n\n| model | paper |");
