@@ -417,8 +417,9 @@ void accumulate(const json& r, const core::ToolFrame& truth, std::vector<ParamSt
 }
 
 void print_param_table(const std::string& title, const std::vector<ParamStats>& p) {
-  static const char* names[] = {"TCP x [mm]",           "TCP y [mm]",     "TCP z [mm]",
-                                "TCP lateral |⟂| [mm]", "TCP axial [mm]", "axis angle [°]"};
+  static const char* names[] = {"TCP x [mm]",     "TCP y [mm]",
+                                "TCP z [mm]",     "TCP lateral, norm ⟂ axis [mm]",
+                                "TCP axial [mm]", "axis angle [°]"};
   std::printf("\n%s (%zu runs)\n\n", title.c_str(), p[0].err.size());
   std::printf("| parameter | RMS error | mean reported σ | truth within 3σ |\n|---|---|---|---|\n");
   for (std::size_t k = 0; k < p.size(); ++k) {
