@@ -15,10 +15,10 @@
 //          over the calibrated region) for the nominal, the TOF-only and the result's tool, and the
 //          arm's share (the true tool on the same commanded poses)
 //       c  the paper's routine: routine "tof", 100 points, arm errors off (as a), same tables
-//     --routine NAME  the run's [acquisition] routine for modes a and b (default "fused"; written
-//     into
-//                     the config only when not "tof"; a daemon that rejects the key falls back to
-//                     today's TOF routine, said so on stdout)
+//     --routine NAME  the [acquisition] routine of modes a and b (default "fused"). The key is
+//                     written whenever this tfcald accepts it (also for mode c's "tof"); today's
+//                     daemon rejects it: then "tof" means no key (its TOF routine) and any other
+//                     routine falls back to that, said so on stdout.
 //     --points N      acquisition.points for modes a and b (default: the config's, 100)
 //     --time-scale S  the simulated arm's motion time × S (default 0.01)
 //     --holdout N     held-out poses per seed (default 50)
@@ -162,6 +162,7 @@ struct Mode {
   bool arm_errors = false;
   std::string routine;
   std::optional<int> points;
+  bool write_routine_key = false;  ///< `routine = "..."` in [acquisition] (see main)
 };
 
 /// One tool estimate scored on held-out poses.
@@ -278,7 +279,7 @@ bool terminal(daemon::RunState s) {
 }
 
 /// The daemon's config: config/tfcald-sim.toml with the cell's ports, a temporary store, the run's
-/// seed and points, and `routine` written into [acquisition] only when it is not "tof".
+/// seed and points, and `routine = "..."` in [acquisition] when mode.write_routine_key.
 daemon::DaemonConfig daemon_config(const Cell& cell, const std::string& dir, const Mode& mode,
                                    int seed) {
   const std::string file = kSource + "/config/tfcald-sim.toml";
@@ -293,7 +294,7 @@ daemon::DaemonConfig daemon_config(const Cell& cell, const std::string& dir, con
   t = set_key(t, "verify", "points", "0");
   t = set_key(t, "store", "database", "\"" + dir + "/tfcal.db\"");
   t = set_key(t, "log", "level", "\"warn\"");
-  if (mode.routine != "tof")
+  if (mode.write_routine_key)
     t = insert_after_section(t, "acquisition", "routine = \"" + mode.routine + "\"");
   return daemon::parse_config(t, file);
 }
@@ -534,24 +535,38 @@ int main(int argc, char** argv) {
   std::printf(
       "# tfcal_cell_study: %d seeds, modes %s, routine %s, time_scale %g, %d held-out poses\n",
       args.seeds, args.modes.c_str(), args.routine.c_str(), args.time_scale, args.holdout);
-  // Does the daemon know the routine key? (A daemon without it rejects the key as unknown.)
-  if (args.routine != "tof") {
+  // Does this tfcald know the routine key and the value? A daemon without the key (today's) rejects
+  // it as unknown and runs its TOF routine when the key is absent. So: the key is written whenever
+  // the daemon accepts it (also "tof": once the fused routine is the default, "no key" no longer
+  // means the paper's routine); a rejected "tof" is left out (today's TOF routine); a rejected
+  // other routine falls back to that, said so on stdout.
+  const auto accepted = [](const std::string& routine, std::string* why) {
     try {
-      std::string t = read_text(kSource + "/config/tfcald-sim.toml");
-      t = insert_after_section(t, "acquisition", "routine = \"" + args.routine + "\"");
-      (void)daemon::parse_config(t, kSource + "/config/tfcald-sim.toml");
+      const std::string file = kSource + "/config/tfcald-sim.toml";
+      (void)daemon::parse_config(
+          insert_after_section(read_text(file), "acquisition", "routine = \"" + routine + "\""),
+          file);
+      return true;
     } catch (const daemon::ConfigError& e) {
-      std::printf(
-          "\nnote: this tfcald rejects routine = \"%s\" (%s): modes a and b run today's TOF "
-          "routine\n",
-          args.routine.c_str(), e.what());
-      for (Mode& m : modes)
-        if (m.letter != 'c') m.routine = "tof";
+      if (why) *why = e.what();
+      return false;
     }
+  };
+  const bool tof_key = accepted("tof", nullptr);
+  for (Mode& m : modes) {
+    std::string why;
+    if (m.routine != "tof" && !accepted(m.routine, &why)) {
+      std::printf(
+          "\nnote: this tfcald rejects routine = \"%s\" (%s): mode %c runs today's TOF "
+          "routine\n",
+          m.routine.c_str(), why.c_str(), m.letter);
+      m.routine = "tof";
+    }
+    m.write_routine_key = m.routine != "tof" || tof_key;
   }
   for (const Mode& mode : modes) {
-    std::printf("\n## Mode %c: %s (routine %s%s)\n", mode.letter, mode.name.c_str(),
-                mode.routine.c_str(),
+    std::printf("\n## Mode %c: %s (routine %s%s%s)\n", mode.letter, mode.name.c_str(),
+                mode.routine.c_str(), mode.write_routine_key ? "" : ", no routine key",
                 mode.points ? (", " + std::to_string(*mode.points) + " points").c_str() : "");
     std::fflush(stdout);
     std::vector<RunOutcome> runs;
