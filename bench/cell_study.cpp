@@ -46,6 +46,7 @@
 #include <nlohmann/json.hpp>
 
 #include "tfcal/core/calibration.hpp"
+#include "tfcal/core/fused.hpp"
 #include "tfcal/core/kinematics.hpp"
 #include "tfcal/core/pose.hpp"
 #include "tfcal/daemon/config.hpp"
@@ -178,6 +179,9 @@ struct RunOutcome {
   core::ToolFrame truth;
   json result;
   std::vector<std::pair<std::string, Holdout>> holdout;  ///< per tool label
+  /// Cramér–Rao bound of the run's TOF records at the hidden truth (core::fused_information with
+  /// the default noise model: 0.011 mm, 25 µrad, 0.3 ns), the bound of the TOF-only estimate.
+  std::optional<core::ToolSigma> tof_crlb;
 };
 
 core::ToolFrame tool_of(const json& j) {
@@ -380,17 +384,48 @@ RunOutcome run_one(const Mode& mode, int seed, const Args& args) {
   tools.emplace_back("true tool (the arm's share)", cell.wc.true_tool);
   out.holdout =
       score_holdout(*cell.world, tools, args.holdout, static_cast<std::uint64_t>(5000 + seed));
+  if (auto recs = engine.records(*id)) {
+    core::FusedProblem fp;
+    for (const json& r : recs->at("records")) {
+      if (r.value("kind", std::string("tof")) != "tof" || r.value("status", std::string()) != "ok")
+        continue;
+      const core::StaubliPose p{r.at("x_mm").get<double>(),   r.at("y_mm").get<double>(),
+                                r.at("z_mm").get<double>(),   r.at("rx_deg").get<double>(),
+                                r.at("ry_deg").get<double>(), r.at("rz_deg").get<double>()};
+      fp.tof.push_back({.base_T_flange = core::to_transform(p),
+                        .tof_us = r.at("tof_us").get<double>(),
+                        .amplitude = r.value("amplitude_v", 0.0)});
+    }
+    fp.plane = cell.world->config().reflector.plane;
+    fp.sound_speed_mm_per_us = out.result.at("sound_speed_mm_per_us").get<double>();
+    fp.tof_offset_us = out.result.value("tof_offset_us", 0.0);
+    fp.nominal = core::ToolFrame{{0, 0, 180}, {0, 0, 1}};
+    core::FusedState truth_state;
+    truth_state.tool = out.truth;
+    truth_state.plane_d_mm = fp.plane.d;
+    if (auto info = core::fused_information(fp, truth_state))
+      out.tof_crlb = core::tool_sigma(info->covariance.topLeftCorner<5, 5>(), out.truth);
+  }
   return out;
 }
 
 // ---------------------------------------------------------------------------------------------
 // Tables.
 struct ParamStats {
-  std::vector<double> err, sigma;
+  std::vector<double> err, sigma, crlb;
 };
 
 /// Per-parameter errors of one result object (top level or baseline_tof_only) vs the truth.
-void accumulate(const json& r, const core::ToolFrame& truth, std::vector<ParamStats>& p) {
+/// `crlb`: the bound of the same records (TOF-only objects), or null.
+void accumulate(const json& r, const core::ToolFrame& truth, std::vector<ParamStats>& p,
+                const std::optional<core::ToolSigma>& crlb) {
+  if (crlb) {
+    for (int i = 0; i < 3; ++i)
+      p[static_cast<std::size_t>(i)].crlb.push_back(crlb->tcp_sigma_mm(i));
+    p[3].crlb.push_back(std::hypot(crlb->tcp_lateral_sigma_mm(0), crlb->tcp_lateral_sigma_mm(1)));
+    p[4].crlb.push_back(crlb->tcp_axial_sigma_mm);
+    p[5].crlb.push_back(crlb->axis_sigma_deg);
+  }
   const core::ToolFrame est = tool_of(r);
   const Eigen::Vector3d e = est.tcp_mm - truth.tcp_mm;
   const Eigen::Vector3d a = truth.axis.normalized();
@@ -422,7 +457,10 @@ void print_param_table(const std::string& title, const std::vector<ParamStats>& 
                                 "TCP z [mm]",     "TCP lateral, norm ⟂ axis [mm]",
                                 "TCP axial [mm]", "axis angle [°]"};
   std::printf("\n%s (%zu runs)\n\n", title.c_str(), p[0].err.size());
-  std::printf("| parameter | RMS error | mean reported σ | truth within 3σ |\n|---|---|---|---|\n");
+  const bool bound = !p[0].crlb.empty();
+  std::printf(
+      "| parameter | RMS error | mean reported σ | truth within 3σ |%s\n|---|---|---|---|%s\n",
+      bound ? " CRLB, same records |" : "", bound ? "---|" : "");
   for (std::size_t k = 0; k < p.size(); ++k) {
     double s2 = 0, sig = 0;
     int inside = 0, with_sigma = 0;
@@ -437,10 +475,16 @@ void print_param_table(const std::string& title, const std::vector<ParamStats>& 
     }
     const double n = static_cast<double>(p[k].err.size());
     if (with_sigma > 0)
-      std::printf("| %s | %.4f | %.4f | %d/%d |\n", names[k], std::sqrt(s2 / n), sig / with_sigma,
+      std::printf("| %s | %.4f | %.4f | %d/%d |", names[k], std::sqrt(s2 / n), sig / with_sigma,
                   inside, with_sigma);
     else
-      std::printf("| %s | %.4f | — | — |\n", names[k], std::sqrt(s2 / n));
+      std::printf("| %s | %.4f | — | — |", names[k], std::sqrt(s2 / n));
+    if (bound) {
+      double b = 0;
+      for (const double x : p[k].crlb) b += x;
+      std::printf(" %.4f |", b / static_cast<double>(p[k].crlb.size()));
+    }
+    std::printf("\n");
   }
 }
 
@@ -590,9 +634,10 @@ int main(int argc, char** argv) {
       wall += r.wall_s;
       top_label =
           "top level (estimator " + r.result.value("estimator", std::string("tof_only")) + ")";
-      accumulate(r.result, r.truth, top);
+      const bool top_is_tof = r.result.value("estimator", std::string("tof_only")) == "tof_only";
+      accumulate(r.result, r.truth, top, top_is_tof ? r.tof_crlb : std::nullopt);
       if (r.result.contains("baseline_tof_only") && r.result["baseline_tof_only"].is_object())
-        accumulate(r.result["baseline_tof_only"], r.truth, base);
+        accumulate(r.result["baseline_tof_only"], r.truth, base, r.tof_crlb);
       std::fprintf(stderr, "mode %c seed %d: %.1f s\n", mode.letter, k, r.wall_s);
       runs.push_back(std::move(r));
     }
