@@ -22,6 +22,8 @@
 //     --points N      acquisition.points for modes a and b (default: the config's, 100)
 //     --time-scale S  the simulated arm's motion time × S (default 0.01)
 //     --holdout N     held-out poses per seed (default 50)
+//     --fake-fused    harness self-check: each TOF result is wrapped as a fused result JSON
+//                     (INTERFACES.md keys; the TOF numbers relabelled) to exercise those paths
 // Prints markdown tables and the wall time per run.
 #include <unistd.h>
 
@@ -76,6 +78,11 @@ struct Args {
   std::optional<int> points;
   double time_scale = 0.01;
   int holdout = 50;
+  /// Harness self-check: wrap each TOF result as INTERFACES.md's fused result JSON (estimator
+  /// "fused", the same tool at the top level with lateral/axial σ, the TOF object as
+  /// baseline_tof_only), to exercise the fused code paths before the daemon produces them. The
+  /// numbers are the TOF run's, relabelled.
+  bool fake_fused = false;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -372,6 +379,15 @@ RunOutcome run_one(const Mode& mode, int seed, const Args& args) {
   }
   out.result = *res;
   out.ok = true;
+  if (args.fake_fused && !out.result.contains("estimator")) {
+    json fused = out.result;
+    fused["estimator"] = "fused";
+    const auto& sg = out.result.at("tcp_sigma_mm");
+    fused["tcp_lateral_sigma_mm"] = {sg.at(0), sg.at(1)};
+    fused["tcp_axial_sigma_mm"] = sg.at(2);
+    fused["baseline_tof_only"] = out.result;
+    out.result = std::move(fused);
+  }
   std::vector<std::pair<std::string, core::ToolFrame>> tools;
   tools.emplace_back("nominal", core::ToolFrame{{0, 0, 180}, {0, 0, 1}});
   const std::string est = out.result.value("estimator", std::string("tof_only"));
@@ -540,6 +556,8 @@ int parse_args(int argc, char** argv, Args& a) {
       a.time_scale = std::stod(next());
     else if (s == "--holdout")
       a.holdout = std::stoi(next());
+    else if (s == "--fake-fused")
+      a.fake_fused = true;
     else if (positional == 0 && !s.empty() && std::isdigit(static_cast<unsigned char>(s[0])))
       a.seeds = std::stoi(s), ++positional;
     else if (positional <= 1 && s.find_first_not_of("abc") == std::string::npos)
@@ -558,7 +576,7 @@ int main(int argc, char** argv) {
     if (parse_args(argc, argv, args) != 0) {
       std::fprintf(stderr,
                    "usage: tfcal_cell_study [SEEDS] [MODES=abc] [--routine NAME] [--points N] "
-                   "[--time-scale S] [--holdout N]\n");
+                   "[--time-scale S] [--holdout N] [--fake-fused]\n");
       return 2;
     }
   } catch (const std::exception& e) {
