@@ -15,13 +15,15 @@
 //          over the calibrated region) for the nominal, the TOF-only and the result's tool, and the
 //          arm's share (the true tool on the same commanded poses)
 //       c  the paper's routine: routine "tof", 100 points, arm errors off (as a), same tables
-//     --routine NAME  the run's [acquisition] routine for modes a and b (default "fused"; written
-//     into
-//                     the config only when not "tof"; a daemon that rejects the key falls back to
-//                     today's TOF routine, said so on stdout)
+//     --routine NAME  the [acquisition] routine of modes a and b (default "fused"). The key is
+//                     written whenever this tfcald accepts it (also for mode c's "tof"); today's
+//                     daemon rejects it: then "tof" means no key (its TOF routine) and any other
+//                     routine falls back to that, said so on stdout.
 //     --points N      acquisition.points for modes a and b (default: the config's, 100)
 //     --time-scale S  the simulated arm's motion time × S (default 0.01)
 //     --holdout N     held-out poses per seed (default 50)
+//     --fake-fused    harness self-check: each TOF result is wrapped as a fused result JSON
+//                     (INTERFACES.md keys; the TOF numbers relabelled) to exercise those paths
 // Prints markdown tables and the wall time per run.
 #include <unistd.h>
 
@@ -46,6 +48,7 @@
 #include <nlohmann/json.hpp>
 
 #include "tfcal/core/calibration.hpp"
+#include "tfcal/core/fused.hpp"
 #include "tfcal/core/kinematics.hpp"
 #include "tfcal/core/pose.hpp"
 #include "tfcal/daemon/config.hpp"
@@ -75,6 +78,11 @@ struct Args {
   std::optional<int> points;
   double time_scale = 0.01;
   int holdout = 50;
+  /// Harness self-check: wrap each TOF result as INTERFACES.md's fused result JSON (estimator
+  /// "fused", the same tool at the top level with lateral/axial σ, the TOF object as
+  /// baseline_tof_only), to exercise the fused code paths before the daemon produces them. The
+  /// numbers are the TOF run's, relabelled.
+  bool fake_fused = false;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -162,6 +170,7 @@ struct Mode {
   bool arm_errors = false;
   std::string routine;
   std::optional<int> points;
+  bool write_routine_key = false;  ///< `routine = "..."` in [acquisition] (see main)
 };
 
 /// One tool estimate scored on held-out poses.
@@ -177,6 +186,9 @@ struct RunOutcome {
   core::ToolFrame truth;
   json result;
   std::vector<std::pair<std::string, Holdout>> holdout;  ///< per tool label
+  /// Cramér–Rao bound of the run's TOF records at the hidden truth (core::fused_information with
+  /// the default noise model: 0.011 mm, 25 µrad, 0.3 ns), the bound of the TOF-only estimate.
+  std::optional<core::ToolSigma> tof_crlb;
 };
 
 core::ToolFrame tool_of(const json& j) {
@@ -278,7 +290,7 @@ bool terminal(daemon::RunState s) {
 }
 
 /// The daemon's config: config/tfcald-sim.toml with the cell's ports, a temporary store, the run's
-/// seed and points, and `routine` written into [acquisition] only when it is not "tof".
+/// seed and points, and `routine = "..."` in [acquisition] when mode.write_routine_key.
 daemon::DaemonConfig daemon_config(const Cell& cell, const std::string& dir, const Mode& mode,
                                    int seed) {
   const std::string file = kSource + "/config/tfcald-sim.toml";
@@ -293,7 +305,7 @@ daemon::DaemonConfig daemon_config(const Cell& cell, const std::string& dir, con
   t = set_key(t, "verify", "points", "0");
   t = set_key(t, "store", "database", "\"" + dir + "/tfcal.db\"");
   t = set_key(t, "log", "level", "\"warn\"");
-  if (mode.routine != "tof")
+  if (mode.write_routine_key)
     t = insert_after_section(t, "acquisition", "routine = \"" + mode.routine + "\"");
   return daemon::parse_config(t, file);
 }
@@ -367,6 +379,15 @@ RunOutcome run_one(const Mode& mode, int seed, const Args& args) {
   }
   out.result = *res;
   out.ok = true;
+  if (args.fake_fused && !out.result.contains("estimator")) {
+    json fused = out.result;
+    fused["estimator"] = "fused";
+    const auto& sg = out.result.at("tcp_sigma_mm");
+    fused["tcp_lateral_sigma_mm"] = {sg.at(0), sg.at(1)};
+    fused["tcp_axial_sigma_mm"] = sg.at(2);
+    fused["baseline_tof_only"] = out.result;
+    out.result = std::move(fused);
+  }
   std::vector<std::pair<std::string, core::ToolFrame>> tools;
   tools.emplace_back("nominal", core::ToolFrame{{0, 0, 180}, {0, 0, 1}});
   const std::string est = out.result.value("estimator", std::string("tof_only"));
@@ -379,17 +400,48 @@ RunOutcome run_one(const Mode& mode, int seed, const Args& args) {
   tools.emplace_back("true tool (the arm's share)", cell.wc.true_tool);
   out.holdout =
       score_holdout(*cell.world, tools, args.holdout, static_cast<std::uint64_t>(5000 + seed));
+  if (auto recs = engine.records(*id)) {
+    core::FusedProblem fp;
+    for (const json& r : recs->at("records")) {
+      if (r.value("kind", std::string("tof")) != "tof" || r.value("status", std::string()) != "ok")
+        continue;
+      const core::StaubliPose p{r.at("x_mm").get<double>(),   r.at("y_mm").get<double>(),
+                                r.at("z_mm").get<double>(),   r.at("rx_deg").get<double>(),
+                                r.at("ry_deg").get<double>(), r.at("rz_deg").get<double>()};
+      fp.tof.push_back({.base_T_flange = core::to_transform(p),
+                        .tof_us = r.at("tof_us").get<double>(),
+                        .amplitude = r.value("amplitude_v", 0.0)});
+    }
+    fp.plane = cell.world->config().reflector.plane;
+    fp.sound_speed_mm_per_us = out.result.at("sound_speed_mm_per_us").get<double>();
+    fp.tof_offset_us = out.result.value("tof_offset_us", 0.0);
+    fp.nominal = core::ToolFrame{{0, 0, 180}, {0, 0, 1}};
+    core::FusedState truth_state;
+    truth_state.tool = out.truth;
+    truth_state.plane_d_mm = fp.plane.d;
+    if (auto info = core::fused_information(fp, truth_state))
+      out.tof_crlb = core::tool_sigma(info->covariance.topLeftCorner<5, 5>(), out.truth);
+  }
   return out;
 }
 
 // ---------------------------------------------------------------------------------------------
 // Tables.
 struct ParamStats {
-  std::vector<double> err, sigma;
+  std::vector<double> err, sigma, crlb;
 };
 
 /// Per-parameter errors of one result object (top level or baseline_tof_only) vs the truth.
-void accumulate(const json& r, const core::ToolFrame& truth, std::vector<ParamStats>& p) {
+/// `crlb`: the bound of the same records (TOF-only objects), or null.
+void accumulate(const json& r, const core::ToolFrame& truth, std::vector<ParamStats>& p,
+                const std::optional<core::ToolSigma>& crlb) {
+  if (crlb) {
+    for (int i = 0; i < 3; ++i)
+      p[static_cast<std::size_t>(i)].crlb.push_back(crlb->tcp_sigma_mm(i));
+    p[3].crlb.push_back(std::hypot(crlb->tcp_lateral_sigma_mm(0), crlb->tcp_lateral_sigma_mm(1)));
+    p[4].crlb.push_back(crlb->tcp_axial_sigma_mm);
+    p[5].crlb.push_back(crlb->axis_sigma_deg);
+  }
   const core::ToolFrame est = tool_of(r);
   const Eigen::Vector3d e = est.tcp_mm - truth.tcp_mm;
   const Eigen::Vector3d a = truth.axis.normalized();
@@ -417,10 +469,14 @@ void accumulate(const json& r, const core::ToolFrame& truth, std::vector<ParamSt
 }
 
 void print_param_table(const std::string& title, const std::vector<ParamStats>& p) {
-  static const char* names[] = {"TCP x [mm]",           "TCP y [mm]",     "TCP z [mm]",
-                                "TCP lateral |⟂| [mm]", "TCP axial [mm]", "axis angle [°]"};
+  static const char* names[] = {"TCP x [mm]",     "TCP y [mm]",
+                                "TCP z [mm]",     "TCP lateral, norm ⟂ axis [mm]",
+                                "TCP axial [mm]", "axis angle [°]"};
   std::printf("\n%s (%zu runs)\n\n", title.c_str(), p[0].err.size());
-  std::printf("| parameter | RMS error | mean reported σ | truth within 3σ |\n|---|---|---|---|\n");
+  const bool bound = !p[0].crlb.empty();
+  std::printf(
+      "| parameter | RMS error | mean reported σ | truth within 3σ |%s\n|---|---|---|---|%s\n",
+      bound ? " CRLB, same records |" : "", bound ? "---|" : "");
   for (std::size_t k = 0; k < p.size(); ++k) {
     double s2 = 0, sig = 0;
     int inside = 0, with_sigma = 0;
@@ -435,10 +491,16 @@ void print_param_table(const std::string& title, const std::vector<ParamStats>& 
     }
     const double n = static_cast<double>(p[k].err.size());
     if (with_sigma > 0)
-      std::printf("| %s | %.4f | %.4f | %d/%d |\n", names[k], std::sqrt(s2 / n), sig / with_sigma,
+      std::printf("| %s | %.4f | %.4f | %d/%d |", names[k], std::sqrt(s2 / n), sig / with_sigma,
                   inside, with_sigma);
     else
-      std::printf("| %s | %.4f | — | — |\n", names[k], std::sqrt(s2 / n));
+      std::printf("| %s | %.4f | — | — |", names[k], std::sqrt(s2 / n));
+    if (bound) {
+      double b = 0;
+      for (const double x : p[k].crlb) b += x;
+      std::printf(" %.4f |", b / static_cast<double>(p[k].crlb.size()));
+    }
+    std::printf("\n");
   }
 }
 
@@ -494,6 +556,8 @@ int parse_args(int argc, char** argv, Args& a) {
       a.time_scale = std::stod(next());
     else if (s == "--holdout")
       a.holdout = std::stoi(next());
+    else if (s == "--fake-fused")
+      a.fake_fused = true;
     else if (positional == 0 && !s.empty() && std::isdigit(static_cast<unsigned char>(s[0])))
       a.seeds = std::stoi(s), ++positional;
     else if (positional <= 1 && s.find_first_not_of("abc") == std::string::npos)
@@ -512,7 +576,7 @@ int main(int argc, char** argv) {
     if (parse_args(argc, argv, args) != 0) {
       std::fprintf(stderr,
                    "usage: tfcal_cell_study [SEEDS] [MODES=abc] [--routine NAME] [--points N] "
-                   "[--time-scale S] [--holdout N]\n");
+                   "[--time-scale S] [--holdout N] [--fake-fused]\n");
       return 2;
     }
   } catch (const std::exception& e) {
@@ -533,24 +597,38 @@ int main(int argc, char** argv) {
   std::printf(
       "# tfcal_cell_study: %d seeds, modes %s, routine %s, time_scale %g, %d held-out poses\n",
       args.seeds, args.modes.c_str(), args.routine.c_str(), args.time_scale, args.holdout);
-  // Does the daemon know the routine key? (A daemon without it rejects the key as unknown.)
-  if (args.routine != "tof") {
+  // Does this tfcald know the routine key and the value? A daemon without the key (today's) rejects
+  // it as unknown and runs its TOF routine when the key is absent. So: the key is written whenever
+  // the daemon accepts it (also "tof": once the fused routine is the default, "no key" no longer
+  // means the paper's routine); a rejected "tof" is left out (today's TOF routine); a rejected
+  // other routine falls back to that, said so on stdout.
+  const auto accepted = [](const std::string& routine, std::string* why) {
     try {
-      std::string t = read_text(kSource + "/config/tfcald-sim.toml");
-      t = insert_after_section(t, "acquisition", "routine = \"" + args.routine + "\"");
-      (void)daemon::parse_config(t, kSource + "/config/tfcald-sim.toml");
+      const std::string file = kSource + "/config/tfcald-sim.toml";
+      (void)daemon::parse_config(
+          insert_after_section(read_text(file), "acquisition", "routine = \"" + routine + "\""),
+          file);
+      return true;
     } catch (const daemon::ConfigError& e) {
-      std::printf(
-          "\nnote: this tfcald rejects routine = \"%s\" (%s): modes a and b run today's TOF "
-          "routine\n",
-          args.routine.c_str(), e.what());
-      for (Mode& m : modes)
-        if (m.letter != 'c') m.routine = "tof";
+      if (why) *why = e.what();
+      return false;
     }
+  };
+  const bool tof_key = accepted("tof", nullptr);
+  for (Mode& m : modes) {
+    std::string why;
+    if (m.routine != "tof" && !accepted(m.routine, &why)) {
+      std::printf(
+          "\nnote: this tfcald rejects routine = \"%s\" (%s): mode %c runs today's TOF "
+          "routine\n",
+          m.routine.c_str(), why.c_str(), m.letter);
+      m.routine = "tof";
+    }
+    m.write_routine_key = m.routine != "tof" || tof_key;
   }
   for (const Mode& mode : modes) {
-    std::printf("\n## Mode %c: %s (routine %s%s)\n", mode.letter, mode.name.c_str(),
-                mode.routine.c_str(),
+    std::printf("\n## Mode %c: %s (routine %s%s%s)\n", mode.letter, mode.name.c_str(),
+                mode.routine.c_str(), mode.write_routine_key ? "" : ", no routine key",
                 mode.points ? (", " + std::to_string(*mode.points) + " points").c_str() : "");
     std::fflush(stdout);
     std::vector<RunOutcome> runs;
@@ -574,9 +652,10 @@ int main(int argc, char** argv) {
       wall += r.wall_s;
       top_label =
           "top level (estimator " + r.result.value("estimator", std::string("tof_only")) + ")";
-      accumulate(r.result, r.truth, top);
+      const bool top_is_tof = r.result.value("estimator", std::string("tof_only")) == "tof_only";
+      accumulate(r.result, r.truth, top, top_is_tof ? r.tof_crlb : std::nullopt);
       if (r.result.contains("baseline_tof_only") && r.result["baseline_tof_only"].is_object())
-        accumulate(r.result["baseline_tof_only"], r.truth, base);
+        accumulate(r.result["baseline_tof_only"], r.truth, base, r.tof_crlb);
       std::fprintf(stderr, "mode %c seed %d: %.1f s\n", mode.letter, k, r.wall_s);
       runs.push_back(std::move(r));
     }
