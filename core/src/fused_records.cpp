@@ -41,6 +41,15 @@ std::expected<PeakupGroupFit, std::error_code> fit_peakup_group(
     samples.push_back({uv(0), uv(1), amplitude[k]});
   }
   auto fit = fit_peak(samples, options);
+  // A coarse search grid (±1° at the focus: its corners 24 dB down) may leave fewer samples above
+  // the floor than the fit needs; then the floor drops to kPeakupFallbackFloor, which still
+  // excludes the side lobes (−30 dB and below at these grids).
+  if (!fit && fit.error() == make_error_code(errc::too_few_points) &&
+      options.floor_fraction > kPeakupFallbackFloor) {
+    PeakFitOptions lower = options;
+    lower.floor_fraction = kPeakupFallbackFloor;
+    fit = fit_peak(samples, lower);
+  }
   if (!fit) return std::unexpected(fit.error());
   PeakupGroupFit out;
   out.fit = *fit;

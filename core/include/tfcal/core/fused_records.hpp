@@ -30,8 +30,13 @@ struct PeakupGroupFit {
 /// columns ⟂ the plane normal; the component about n, a spin, is not used); R_ref = the
 /// orientation of the sample with the largest amplitude (the first of equals). Returns the fitted
 /// record (fit_peak, then make_peakup_record about R_ref; its translation is R_ref's sample's).
-/// Errors: bad_argument (sizes differ, zero normal), too_few_points, non_finite_input,
+/// When fewer than fit_peak's minimum lie above options.floor_fraction, the fit is redone with the
+/// floor at kPeakupFallbackFloor (a coarse search grid). Errors: bad_argument (sizes differ, zero
+/// normal), too_few_points, non_finite_input,
 /// degenerate_geometry (fit_peak's: the grid does not bracket a peak).
+/// The floor fit_peakup_group falls back to when too few samples lie above options.floor_fraction.
+inline constexpr double kPeakupFallbackFloor = 0.03;
+
 std::expected<PeakupGroupFit, std::error_code> fit_peakup_group(
     std::span<const Transform> base_T_flange, std::span<const double> amplitude,
     const Eigen::Vector3d& plane_normal, const PeakFitOptions& options = {});
