@@ -1235,9 +1235,17 @@ struct Engine::Worker {
       fail("the TOF-only solve of " + std::to_string(pb.records.size()) +
            " records failed: " + r.error().message() + "; the peak-ups need its tool");
     tool_estimate = r->tool;
-    log_run->info("TOF-only tool from {} records: TCP ({:.3f}, {:.3f}, {:.3f}) mm, axis σ {:.3f}°",
-                  r->points_used, r->tool.tcp_mm.x(), r->tool.tcp_mm.y(), r->tool.tcp_mm.z(),
-                  r->uncertainty.axis_sigma_deg);
+    // The peak-up search is centred on the TOF-only axis when TOF sees it well enough for the
+    // search to bracket the peak, else on the drawing's axis (a few TOF points at ≤ 1° of tilt see
+    // the axis to a degree or worse: docs/accuracy.md).
+    const bool tof_axis =
+        r->uncertainty.axis_sigma_deg < 0.5 * cfg.fused.peakup_search_half_range_deg;
+    if (!tof_axis) tool_estimate.axis = nominal.axis;
+    log_run->info(
+        "TOF-only tool from {} records: TCP ({:.3f}, {:.3f}, {:.3f}) mm, axis σ {:.3f}°; the "
+        "peak-up search starts from the {} axis",
+        r->points_used, r->tool.tcp_mm.x(), r->tool.tcp_mm.y(), r->tool.tcp_mm.z(),
+        r->uncertainty.axis_sigma_deg, tof_axis ? "TOF-only" : "nominal");
   }
 
   void peakup_stage() {
@@ -1255,8 +1263,8 @@ struct Engine::Worker {
     const Eigen::Vector3d minus_n = -plane.normal;
     for (const auto& site : *sites) {
       std::optional<Eigen::Vector3d> site_axis;
+      bool search = site.index == 0;  // the first site starts with the coarse search
       for (int pass = 0; pass < f.peakup_max_passes; ++pass) {
-        const bool search = site.index == 0 && pass == 0;
         const int grid = search ? f.peakup_search_grid : f.peakup_grid;
         const double half = search ? f.peakup_search_half_range_deg : f.peakup_half_range_deg;
         auto pp = core::plan_peakup_pass(board(), site, tool_estimate, nominal, {0.0, 0.0}, half,
@@ -1285,7 +1293,10 @@ struct Engine::Worker {
           const double moved =
               std::atan2(a.cross(tool_estimate.axis).norm(), a.dot(tool_estimate.axis)) *
               core::kRadToDeg;
-          centred = moved <= 0.5 * half && !search;
+          // Accepted when the peak lies in the inner half of the pass; else another pass centred
+          // on it (the coarse search again when it fell outside the grid).
+          centred = moved <= 0.5 * half;
+          search = moved > half;
           site_axis = a;
           log_run->info(
               "peak-up {} pass {}: peak {:.4f}° from the pass centre (σ {:.4f}°), {} "
@@ -1295,9 +1306,10 @@ struct Engine::Worker {
               centred ? "" : "; another pass centred on it");
         } else {
           // No peak bracketed: centre the next pass on the strongest sample.
-          const auto best = std::max_element(amps.begin(), amps.end()) - amps.begin();
           if (amps.empty()) break;
+          const auto best = std::max_element(amps.begin(), amps.end()) - amps.begin();
           a = (poses[static_cast<std::size_t>(best)].linear().transpose() * minus_n).normalized();
+          search = true;
           log_run->warn(
               "peak-up {} pass {}: no peak fitted ({}); recentring on the strongest "
               "sample",
@@ -1316,9 +1328,40 @@ struct Engine::Worker {
     if (axes.empty()) fail("no peak-up gave a peak; check the probe's focus and the board");
   }
 
+  /// The tool that aims the edge scans: the fused solve of the TOF and peak-up records so far.
+  /// With the axis known from the peak-ups, TOF sees the lateral TCP far better than alone
+  /// (docs/fused-acquisition.md); if that solve fails, the TOF TCP with the peak-ups' axis.
+  void intermediate_tool() {
+    auto conv = core::to_fused_problem(problem_file());
+    if (!conv) {
+      log_run->warn("intermediate fused problem: {}", conv.error().message());
+      return;
+    }
+    auto fr = core::solve_fused(conv->problem);
+    if (!fr) {
+      log_run->warn(
+          "intermediate fused solve (TOF + peak-ups) failed: {}; the edge scans are aimed with "
+          "the TOF TCP and the peak-ups' axis",
+          fr.error().message());
+      return;
+    }
+    tool_estimate = fr->state.tool;
+    log_run->info(
+        "TOF + peak-ups: TCP ({:.3f}, {:.3f}, {:.3f}) mm, lateral σ ({:.3f}, {:.3f}) mm, axis σ "
+        "{:.4f}°",
+        tool_estimate.tcp_mm.x(), tool_estimate.tcp_mm.y(), tool_estimate.tcp_mm.z(),
+        fr->sigma.tcp_lateral_sigma_mm.x(), fr->sigma.tcp_lateral_sigma_mm.y(),
+        fr->sigma.axis_sigma_deg);
+  }
+
   void edge_stage() {
     const auto& f = cfg.fused;
     core::EdgeScanOptions eo;
+    for (auto it = records.rbegin(); it != records.rend(); ++it) {
+      if (it->status != "ok") continue;  // start the scan order from where the arm is
+      for (std::size_t i = 0; i < 6; ++i) eo.seed_rad[i] = it->joints_deg[i] * core::kDegToRad;
+      break;
+    }
     eo.water_paths_mm = edge_paths_mm();
     eo.spins_deg = f.edge_spins_deg;
     eo.half_length_mm = f.edge_scan_half_length_mm;
@@ -1385,6 +1428,7 @@ struct Engine::Worker {
     tof_tool();
     state(RunState::acquiring, "peak-ups");
     peakup_stage();
+    intermediate_tool();
     state(RunState::acquiring, "edge scans");
     edge_stage();
     wait_commit();

@@ -206,9 +206,9 @@ TEST(Engine, TheFusedRoutineFindsTheWholeToolWhereTofAloneCannot) {
   // The default routine on the paper's focused probe (25 MHz, 6.35 mm, F = 133 mm), an arm
   // without D–H errors (repeatability 0.011 mm / 25 µrad per move), 1 % shot-to-shot amplitude
   // jitter. Issue 10's targets (1σ): axis ≤ 0.01°, lateral TCP ≤ 0.05 mm, axial ≤ 0.02 mm; the
-  // bounds below are 3× those, while the TOF-only solve of the same run's 30 TOF records has
-  // σ ≈ 0.5° / 0.6 mm (docs/accuracy.md): a fused estimator that regressed to TOF-only accuracy
-  // fails here with near certainty.
+  // bounds below are 3× those, while the TOF-only solve of the same run's 15 TOF records has
+  // σ ≈ 1.5° / 1.7 mm (docs/fused-acquisition.md): a fused estimator that regressed to TOF-only
+  // accuracy fails here with near certainty.
   Cell cell([](sim::WorldConfig& w) {
     w.transducer.focal_length_mm = 133.0;  // the paper's V324-SU-F5.25IN (config/simcell.toml)
     w.arm.dh_length_sigma_mm = 0;
@@ -253,9 +253,9 @@ TEST(Engine, TheFusedRoutineFindsTheWholeToolWhereTofAloneCannot) {
   ASSERT_TRUE(recs);
   std::map<std::string, int> kinds;
   for (const auto& rec : recs->at("records")) ++kinds[rec.at("kind").get<std::string>()];
-  EXPECT_EQ(kinds["tof"], 30);
-  EXPECT_GE(kinds["peakup"], 4 * 25);
-  EXPECT_GE(kinds["edge"], 16 * 15);
+  EXPECT_EQ(kinds["tof"], 15);
+  EXPECT_GE(kinds["peakup"], 5 * 5 + 4 * 4);
+  EXPECT_GE(kinds["edge"], 8 * 7);
   // The verification aims the fused tool at the focus: it beats the nominal tool there.
   ASSERT_TRUE(r.contains("verification"));
   EXPECT_GT(r.at("verification").value("gain_db_mean", -99.0), 0.0);

@@ -93,18 +93,18 @@ struct AcquisitionSection {
 /// The fused routine's stages (docs/fused-acquisition.md). Peak-up and edge samples are single
 /// acquisitions (no no-echo retries: an edge scan's off-board samples have no echo by design).
 struct FusedSection {
-  int tof_points = 30;  ///< TOF-on-plane records (the axial TCP, the first tool)
-  int peakups = 4;      ///< peak-up sites, spins k·360/peakups about the beam
+  int tof_points = 15;  ///< TOF-on-plane records (the axial TCP, the first tool)
+  int peakups = 2;      ///< peak-up sites, spins k·360/peakups about the beam
   std::optional<double> peakup_water_path_mm;  ///< default: the focal length (flat: range mid)
-  int peakup_search_grid = 7;  ///< the first site's search pass: grid × grid tilts …
-  double peakup_search_half_range_deg = 1.5;  ///< … over ±this
-  int peakup_grid = 5;                        ///< every site's fine pass
+  int peakup_search_grid = 5;  ///< the first site's search pass: grid × grid tilts …
+  double peakup_search_half_range_deg = 1.0;  ///< … over ±this
+  int peakup_grid = 4;                        ///< every site's fine pass
   double peakup_half_range_deg = 0.6;
   int peakup_max_passes = 3;  ///< per site (a pass whose peak is off-centre is redone)
   std::vector<double> edge_water_paths_mm;  ///< default: focus and focus − 10 mm
-  std::vector<double> edge_spins_deg{0, 90, 180, 270};
-  double edge_scan_half_length_mm = 2.5;
-  int edge_scan_points = 21;
+  std::vector<double> edge_spins_deg{0, 180};
+  double edge_scan_half_length_mm = 2.0;
+  int edge_scan_points = 7;
   double edge_spread_mm = 40.0;            ///< crossings of one edge spread over ±this along it
   double robot_position_sigma_mm = 0.011;  ///< the noise model of the joint estimator
   double robot_orientation_sigma_urad = 25.0;
