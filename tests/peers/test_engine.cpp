@@ -546,6 +546,61 @@ TEST(Engine, AnInterruptedRunResumesToExactlyNUniqueRecords) {
   EXPECT_TRUE(engine.result(id));
 }
 
+TEST(Engine, AFusedRunInterruptedInItsPeakUpsResumesWithoutRetakingASample) {
+  // Every stage after the TOF points is planned from the stored records alone (the TOF solve, the
+  // fits of earlier passes), so a resumed run replans exactly what it would have done: the
+  // stored samples are kept, none is measured twice (the store refuses a repeated point), and the
+  // run completes with the fused result.
+  Cell cell([](sim::WorldConfig& w) { w.transducer.focal_length_mm = 133.0; });
+  const TempDir temp("fused_resume");
+  const std::string& dir = temp.path;
+  auto cfg = config_for(cell, dir);
+  cfg.acquisition.routine = "fused";
+  cfg.verify.points = 0;
+  std::string id;
+  {
+    daemon::Engine engine(cfg, fast_options());
+    auto started = engine.start({});
+    ASSERT_TRUE(started);
+    id = *started;
+    // 15 TOF points, then into the first peak-up's search grid.
+    const auto s = wait_for(engine, [](const auto& st) { return st.points_done >= 25; });
+    ASSERT_GE(s.points_done, 25);
+    ASSERT_FALSE(terminal(s.state));
+  }  // the engine goes away mid-run
+  daemon::Engine engine(cfg, fast_options());
+  const json before = *engine.records(id);
+  const std::size_t stored = before.at("records").size();
+  std::map<std::string, int> kinds_before;
+  for (const auto& r : before.at("records")) ++kinds_before[r.at("kind").get<std::string>()];
+  EXPECT_EQ(kinds_before["tof"], 15);
+  EXPECT_GE(kinds_before["peakup"], 1);
+  EXPECT_EQ(kinds_before["edge"], 0);
+  ASSERT_TRUE(engine.resume(id));
+  const auto s = wait_for(
+      engine, [](const auto& st) { return terminal(st.state); }, 300s);
+  ASSERT_EQ(s.state, daemon::RunState::done) << s.last_error;
+  const json after = *engine.records(id);
+  std::set<int> points;
+  for (const auto& r : after.at("records")) points.insert(r.at("point").get<int>());
+  EXPECT_EQ(points.size(), after.at("records").size());
+  // What was stored before the interruption is unchanged (records come back by point).
+  for (const auto& r : before.at("records")) {
+    const int p = r.at("point").get<int>();
+    bool found = false;
+    for (const auto& a : after.at("records"))
+      if (a.at("point").get<int>() == p) {
+        EXPECT_EQ(a, r);
+        found = true;
+      }
+    EXPECT_TRUE(found) << p;
+  }
+  EXPECT_GT(after.at("records").size(), stored);
+  auto res = engine.result(id);
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->value("estimator", ""), "fused");
+}
+
 TEST(Engine, ALostControllerHeartbeatFailsTheRunAfterTheGiveUpTime) {
   // The controller application stops bumping its heartbeat 0.2 s after start-up; its Modbus
   // server still answers. Slower motion (time_scale 0.2) keeps the run going long enough.
