@@ -35,6 +35,7 @@ struct ClientArgs {
   int port = 5030;
   double timeout_s = 5.0;
   std::optional<int> points;
+  std::string routine;
   bool wait = false;
   bool json_out = false;
   std::string run;
@@ -309,8 +310,13 @@ std::shared_ptr<ClientCommands> add_client_commands(CLI::App& app) {
   c->status->add_flag("--json", a.json_out, "print the STATUS JSON");
   c->start = app.add_subcommand("start", "start a calibration run on tfcald");
   common(c->start);
-  c->start->add_option("--points", a.points, "number of points (default: the daemon's config)")
+  c->start->add_option("--points", a.points, "number of TOF points (default: the daemon's config)")
       ->check(CLI::Range(10, 100000));
+  c->start
+      ->add_option("--routine", a.routine,
+                   "fused (TOF + peak-ups + edge crossings) or tof (the seed paper's); default: "
+                   "the daemon's acquisition.routine")
+      ->check(CLI::IsMember({"fused", "tof"}));
   c->start->add_flag("--wait", a.wait, "follow the run to its end (exit 0 only if done)");
   c->abort = app.add_subcommand("abort", "abort the active run (the robot stops)");
   common(c->abort);
@@ -348,7 +354,10 @@ std::optional<int> run_client_command(const ClientCommands& c, std::ostream& out
       return 0;
     }
     if (*c.start) {
-      const auto r = conn.request(a.points ? "START points=" + std::to_string(*a.points) : "START");
+      std::string req = "START";
+      if (a.points) req += " points=" + std::to_string(*a.points);
+      if (!a.routine.empty()) req += " routine=" + a.routine;
+      const auto r = conn.request(req);
       const auto run = str(r, "run_id");
       out << "started " << run << "\n" << std::flush;
       return a.wait ? follow(conn, run, false, out) : 0;

@@ -3,7 +3,10 @@
 # config/simcell.toml) and tfcald (config/tfcald-sim.toml, store in a temporary folder), run a full
 # calibration with a live progress line, print the calibrated tool beside the cell's hidden truth,
 # the Figure 8 summary and the verification gain, then stop both processes.
-#   scripts/run-example.sh [--points N] [--time-scale S] [--exact-arm] [--keep] [--status-load C] [--save-result F]
+#   scripts/run-example.sh [--routine fused|tof] [--points N] [--time-scale S] [--exact-arm] [--keep] [--status-load C] [--save-result F]
+# --routine: the daemon's default is fused (TOF + peak-ups + edge crossings, the TOF-only solve
+# beside it); tof is the seed paper's routine. --points: TOF points (default: the config's, 15 for
+# fused and 100 for tof).
 # --exact-arm: the simulated arm's true D–H = the nominal one (no absolute-accuracy error), to see
 # how much of the error against the hidden truth is the arm's.
 # --time-scale: the simulated arm's motion time × S (default 0.05: the run takes about a minute;
@@ -14,7 +17,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$PWD
-points=100
+points=""
+routine=""
 time_scale=0.05
 keep=0
 exact_arm=0
@@ -23,12 +27,13 @@ save_result=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --points) points=$2; shift 2 ;;
+    --routine) routine=$2; shift 2 ;;
     --time-scale) time_scale=$2; shift 2 ;;
     --keep) keep=1; shift ;;
     --exact-arm) exact_arm=1; shift ;;
     --status-load) status_load=$2; shift 2 ;;
     --save-result) save_result=$(realpath -m "$2"); shift 2 ;;
-    *) echo "usage: $0 [--points N] [--time-scale S] [--exact-arm] [--keep] [--status-load C] [--save-result F]" >&2; exit 2 ;;
+    *) echo "usage: $0 [--routine fused|tof] [--points N] [--time-scale S] [--exact-arm] [--keep] [--status-load C] [--save-result F]" >&2; exit 2 ;;
   esac
 done
 
@@ -112,7 +117,10 @@ if [ "$status_load" != 0 ]; then
 fi
 start=$(date +%s.%N)
 status=0
-./build/cli/tfcal start --port "$port" --points "$points" --wait || status=$?
+start_args=(--port "$port" --wait)
+[ -n "$points" ] && start_args+=(--points "$points")
+[ -n "$routine" ] && start_args+=(--routine "$routine")
+./build/cli/tfcal start "${start_args[@]}" || status=$?
 end=$(date +%s.%N)
 if [ -n "$load_pid" ]; then
   kill -TERM "$load_pid"; wait "$load_pid" || true; load_pid=""
@@ -136,32 +144,45 @@ def unit(v):
     n = math.sqrt(sum(x * x for x in v)); return [x / n for x in v]
 def angle_deg(a, b):
     return math.degrees(math.acos(max(-1.0, min(1.0, sum(x * y for x, y in zip(unit(a), unit(b)))))))
-tcp, truth_tcp = r["tcp_mm"], t["tcp_mm"]
-sig = r.get("tcp_sigma_mm", [nan] * 3)
-axis, truth_axis = unit(r["axis"]), unit(t["axis"])
-asig = r.get("axis_sigma_deg", nan)
+truth_tcp, truth_axis = t["tcp_mm"], unit(t["axis"])
+def show(name, o):
+    tcp, sig = o["tcp_mm"], o.get("tcp_sigma_mm", [nan] * 3)
+    axis, asig = unit(o["axis"]), o.get("axis_sigma_deg", nan)
+    print(f"\n{name}")
+    print(f"{'':12}{'calibrated':>12}{'truth':>12}{'error':>10}{'sigma':>9}{'|err|/sigma':>12}")
+    for i, c in enumerate("xyz"):
+        e = tcp[i] - truth_tcp[i]
+        print(f"tcp {c} [mm]  {tcp[i]:12.4f}{truth_tcp[i]:12.4f}{e:10.4f}{sig[i]:9.4f}{abs(e) / sig[i]:12.1f}")
+    for i, c in enumerate("xyz"):
+        print(f"axis {c}      {axis[i]:12.6f}{truth_axis[i]:12.6f}{axis[i] - truth_axis[i]:10.6f}")
+    ang = angle_deg(axis, truth_axis)
+    print(f"axis angle error {ang:.4f} deg, reported sigma {asig:.4f} deg ({ang / asig:.1f} sigma); "
+          f"TCP error {math.dist(tcp, truth_tcp):.4f} mm")
+est = r.get("estimator", "tof_only")
+acq = r.get("acquisition", {}).get("records", {})
 print()
-print(f"run {r.get('run_id', '?')}: {r.get('points_used', '?')} of {r.get('points_planned', '?')} points "
-      f"used, rms residual {r.get('rms_residual_mm', nan):.4f} mm, converged {r.get('converged')}")
-print(f"{'':12}{'calibrated':>12}{'truth':>12}{'error':>10}{'sigma':>9}{'|err|/sigma':>12}")
-for i, c in enumerate("xyz"):
-    e = tcp[i] - truth_tcp[i]
-    print(f"tcp {c} [mm]  {tcp[i]:12.3f}{truth_tcp[i]:12.3f}{e:10.3f}{sig[i]:9.3f}{abs(e) / sig[i]:12.1f}")
-for i, c in enumerate("xyz"):
-    print(f"axis {c}      {axis[i]:12.5f}{truth_axis[i]:12.5f}{axis[i] - truth_axis[i]:10.5f}")
-ang = angle_deg(axis, truth_axis)
-print(f"axis angle error {ang:.3f} deg, reported sigma {asig:.3f} deg ({ang / asig:.1f} sigma); "
-      f"TCP error {math.dist(tcp, truth_tcp):.3f} mm")
-if sys.argv[6] == "1":
-    print("(exact arm: true D-H = nominal, so the error is the calibration's own: TOF noise, robot "
-          "repeatability and the tilts' weak lateral/axis observability)")
+print(f"run {r.get('run_id', '?')}: estimator {est}; records " +
+      ", ".join(f"{k} {v}" for k, v in sorted(acq.items())))
+if est == "fused":
+    f = r.get("fused", {})
+    show("fused (TOF + peak-ups + edge crossings): the result", r)
+    print(f"  chi2/dof {f.get('chi2', nan):.1f}/{f.get('dof', nan):.0f}, rms TOF {f.get('rms_tof_mm', nan) * 1000:.1f} um, "
+          f"peak-up {f.get('rms_peakup_deg', nan):.4f} deg, edge {f.get('rms_edge_mm', nan) * 1000:.1f} um")
+    b = r.get("baseline_tof_only")
+    if isinstance(b, dict):
+        show(f"TOF-only baseline (the seed paper's solve of this run's {b.get('points_used', '?')} TOF records)", b)
 else:
-    print("(the error includes the simulated arm's absolute-accuracy error: its true D-H differs from "
+    show("TOF-only (the seed paper's routine)", r)
+if sys.argv[6] == "1":
+    print("\n(exact arm: true D-H = nominal, so the error is the calibration's own: TOF and amplitude "
+          "noise, robot repeatability and, for TOF-only, the tilts' weak lateral/axis observability)")
+else:
+    print("\n(the error includes the simulated arm's absolute-accuracy error: its true D-H differs from "
           "the nominal one that turns joints into the reported poses; --exact-arm removes it, "
-          "docs/simcell.md)")
+          "docs/simcell.md, docs/accuracy.md)")
 f8 = r.get("figure8")
 if isinstance(f8, list) and f8:
-    print("\nFigure 8 (solution from the first n points):")
+    print("\nFigure 8 (TOF-only solution from the first n TOF points):")
     print(f"  {'n':>4}  {'tcp error':>10}  {'tcp sigma (x,y,z)':>26}  {'axis error':>10}  {'axis sigma':>10}")
     for s in f8:
         p = s.get("tcp_mm", [nan] * 3); ps = s.get("tcp_sigma_mm", [nan] * 3)
