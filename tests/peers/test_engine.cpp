@@ -256,6 +256,20 @@ TEST(Engine, TheFusedRoutineFindsTheWholeToolWhereTofAloneCannot) {
   EXPECT_EQ(kinds["tof"], 15);
   EXPECT_GE(kinds["peakup"], 5 * 5 + 4 * 4);
   EXPECT_GE(kinds["edge"], 8 * 7);
+  // The exported problem (every kind of record, the noise model) replays bit for bit through
+  // `tfcal solve --problem --json`: the fused tool and its σ, and the TOF-only baseline.
+  auto problem = engine.problem_file(*id);
+  ASSERT_TRUE(problem) << problem.error().message;
+  const std::string path = dir + "/problem.txt";
+  std::ofstream(path) << *problem;
+  std::ostringstream out, cli_err;
+  const int code = cli::run({"solve", "--problem", path, "--json"}, out, cli_err);
+  ASSERT_EQ(code, 0) << cli_err.str();
+  const json replay = json::parse(out.str());
+  for (const char* key : {"estimator", "tcp_mm", "axis", "tcp_sigma_mm", "axis_sigma_deg",
+                          "tcp_lateral_sigma_mm", "tool", "flange_T_tool", "fused"})
+    EXPECT_EQ(replay.at(key), r.at(key)) << key;
+  EXPECT_EQ(replay.at("baseline_tof_only").at("tcp_mm"), b.at("tcp_mm"));
   // The verification aims the fused tool at the focus: it beats the nominal tool there.
   ASSERT_TRUE(r.contains("verification"));
   EXPECT_GT(r.at("verification").value("gain_db_mean", -99.0), 0.0);
