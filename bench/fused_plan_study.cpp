@@ -279,7 +279,7 @@ Outcome run_fused(const Design& d, const core::MotionTimeModel& mt, int trials) 
     struct Pass {
       int grid;
       double half;
-      bool search;
+      bool on_nominal;  // centred on the nominal axis (the first search), else on the estimate
     };
     std::vector<Pass> passes;
     const bool first = site.index == 0 && d.search_grid > 0;
@@ -289,7 +289,7 @@ Outcome run_fused(const Design& d, const core::MotionTimeModel& mt, int trials) 
     for (const Pass& ps : passes) {
       pk.seed_rad = seq.q.back();
       // The search is centred on the nominal axis; fine passes on the current estimate.
-      const core::ToolFrame tool = ps.search ? nominal() : estimate();
+      const core::ToolFrame tool = ps.on_nominal ? nominal() : estimate();
       auto pass = core::plan_peakup_pass(b, site, tool, nominal(), Eigen::Vector2d::Zero(), ps.half,
                                          ps.grid, model, pk);
       if (!pass) {
@@ -490,7 +490,8 @@ int main(int argc, char** argv) {
   const int trials = argc > 1 ? std::atoi(argv[1]) : 300;
   const core::MotionTimeModel mt;  // speed 20 %, settle 50 ms (tfcald-sim.toml)
   std::printf(
-      "motion model: speed %.0f %%, accel = max speed / 0.4 s (assumption, unverified), "
+      "motion model: speed %.0f %%, accel = 4 x max speed, full speed in 0.25 s (assumption, "
+      "unverified; the simulated cell's [robot] max_joint_accel_deg_s2), "
       "settle %.3f s, acquisition %.3f s, command %.3f s\n",
       100 * mt.speed_fraction, mt.settle_s, mt.acquisition_s, mt.command_overhead_s);
   std::printf(
@@ -566,6 +567,21 @@ int main(int argc, char** argv) {
     d.fine_half_deg = pk.fine_half_range_deg;
     d.water_paths = eo.water_paths_mm;
     d.search_is_record = true;
+    // The design tfcald runs (docs/fused-acquisition.md "What tfcald does"); stop if the core
+    // defaults drift from it.
+    if (d.tof != 15 || d.peakups != 2 || d.search_grid != 5 || d.search_half_deg != 1.0 ||
+        d.fine_grid != 4 || d.fine_half_deg != 0.6 || pk.water_path_mm != 133.0 ||
+        d.spins != std::vector<double>{0, 180} || d.water_paths != std::vector<double>{133, 123} ||
+        d.scan_points != 7 || d.scan_half_mm != 2.0) {
+      std::fprintf(stderr, "the core defaults are not the documented default design\n");
+      return 2;
+    }
+    designs.push_back(d);
+    // The same when the search's peak is more than half its range (but less than its range) off
+    // the centre: tfcald then adds a fine pass at that site centred on the peak. On the simulated
+    // cell, whose axis is 0.62° off the nominal one the search is centred on, it does.
+    d.name = "D + fine pass";
+    d.search_is_record = false;
     designs.push_back(d);
   }
   designs.push_back(quick("F7", 15, 3, 9, 2.0));
@@ -631,11 +647,15 @@ int main(int argc, char** argv) {
   sens("the model above", mt);
   core::MotionTimeModel slow = mt;
   for (std::size_t i = 0; i < 6; ++i) slow.max_joint_accel_deg_s2[i] = mt.max_joint_speed_deg_s[i];
-  sens("full speed in 1 s (accel / 2.5)", slow);
+  sens("full speed in 1 s (accel / 4)", slow);
+  core::MotionTimeModel mid = mt;
+  for (std::size_t i = 0; i < 6; ++i)
+    mid.max_joint_accel_deg_s2[i] = mt.max_joint_speed_deg_s[i] / 0.4;
+  sens("full speed in 0.4 s (accel / 1.6; the earlier assumption)", mid);
   core::MotionTimeModel fast = mt;
   for (std::size_t i = 0; i < 6; ++i)
-    fast.max_joint_accel_deg_s2[i] = mt.max_joint_speed_deg_s[i] / 0.25;
-  sens("full speed in 0.25 s", fast);
+    fast.max_joint_accel_deg_s2[i] = mt.max_joint_speed_deg_s[i] / 0.1;
+  sens("full speed in 0.1 s (accel × 2.5)", fast);
   core::MotionTimeModel scaled = mt;
   scaled.acceleration_scales_with_speed = true;
   sens("accel scaled by the speed fraction too", scaled);

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <array>
 #include <cmath>
 #include <string>
 
@@ -277,33 +278,40 @@ TEST(FusedPlan, ReachFailuresAreReported) {
 }
 
 TEST(FusedPlan, MoveTimeIsTheSlowestJointsTrapezoid) {
-  MotionTimeModel m;  // 20 % of (190, 160, 230, 400, 345, 600) °/s; accel (475, …, 1500) °/s²
+  MotionTimeModel m;  // 20 % of (190, 160, 230, 400, 345, 600) °/s; accel (760, …, 2400) °/s²
+  // The default accelerations are the documented assumption, 4 × max speed (0.25 s to full
+  // speed), the same figures as the simulated cell's (docs/simcell.md).
+  const std::array<double, 6> assumed_accel{760, 640, 920, 1600, 1380, 2400};
+  for (std::size_t i = 0; i < 6; ++i) {
+    EXPECT_EQ(m.max_joint_accel_deg_s2[i], assumed_accel[i]) << "J" << i + 1;
+    EXPECT_EQ(m.max_joint_accel_deg_s2[i], 4 * m.max_joint_speed_deg_s[i]) << "J" << i + 1;
+  }
   const Joints zero{0, 0, 0, 0, 0, 0};
-  // J1 30°: v = 38 °/s, a = 475 °/s²: ramps of 0.08 s covering 1.52° each, cruise 26.96° / 38.
+  // J1 30°: v = 38 °/s, a = 760 °/s²: ramps of 0.05 s covering 0.95° each, cruise 28.1° / 38.
   Joints a = zero;
   a[0] = 30 * kDegToRad;
-  const double trapezoid = 0.08 + 26.96 / 38.0 + 0.08;
+  const double trapezoid = 0.05 + 28.1 / 38.0 + 0.05;
   EXPECT_NEAR(move_time_s(m, zero, a), trapezoid, 1e-12);
-  // J6 0.1°: v = 120 °/s never reached (a ramp to it covers 4.8°): triangle 2·√(0.1/1500).
+  // J6 0.1°: v = 120 °/s never reached (a ramp to it covers 3°): triangle 2·√(0.1/2400).
   Joints b = zero;
   b[5] = 0.1 * kDegToRad;
-  EXPECT_NEAR(move_time_s(m, zero, b), 2 * std::sqrt(0.1 / 1500.0), 1e-12);
+  EXPECT_NEAR(move_time_s(m, zero, b), 2 * std::sqrt(0.1 / 2400.0), 1e-12);
   // Both at once: the slower joint governs; direction does not matter.
   Joints c = a;
   c[5] = -0.1 * kDegToRad;
   EXPECT_NEAR(move_time_s(m, c, zero), trapezoid, 1e-12);
   EXPECT_EQ(move_time_s(m, a, a), 0.0);
-  // Accelerations scaled with the speed too: a = 95 °/s², ramps 0.4 s covering 7.6° each.
+  // Accelerations scaled with the speed too: a = 152 °/s², ramps 0.25 s covering 4.75° each.
   MotionTimeModel s = m;
   s.acceleration_scales_with_speed = true;
-  EXPECT_NEAR(move_time_s(s, zero, a), 0.4 + (30 - 15.2) / 38.0 + 0.4, 1e-12);
+  EXPECT_NEAR(move_time_s(s, zero, a), 0.25 + (30 - 9.5) / 38.0 + 0.25, 1e-12);
 
   // A run: start, two acquiring moves, one retract without acquisition.
   const std::vector<Joints> seq{zero, a, c, zero};
   const RunTimeEstimate r = estimate_run_time(m, seq, {false, true, true, false});
   EXPECT_EQ(r.moves, 3);
   EXPECT_EQ(r.acquisitions, 2);
-  EXPECT_NEAR(r.motion_s, trapezoid + 2 * std::sqrt(0.1 / 1500.0) + trapezoid, 1e-12);
+  EXPECT_NEAR(r.motion_s, trapezoid + 2 * std::sqrt(0.1 / 2400.0) + trapezoid, 1e-12);
   EXPECT_NEAR(r.fixed_s, 3 * 0.035 + 2 * (0.05 + 0.07), 1e-12);
   EXPECT_NEAR(r.total_s, r.motion_s + r.fixed_s, 1e-12);
   EXPECT_EQ(estimate_run_time(m, seq).acquisitions, 3);

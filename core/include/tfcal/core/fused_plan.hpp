@@ -15,7 +15,9 @@
 // default 100 %), plus fixed costs per move: settle (tfcald's robot.settle_ms), the acquisition
 // (averages at the pulser's PRF plus the SCPI exchange) and the Modbus command handshake.
 // The TX90XL's joint accelerations are NOT published in our references: the default assumes
-// each joint reaches its full (100 %) speed in 0.4 s — an assumption, unverified; see
+// each joint reaches its full (100 %) speed in 0.25 s (4 × its max speed) — an assumption,
+// unverified, and the SAME assumption as the simulated cell's arm (sim::ArmConfig,
+// config/simcell.toml `[robot] max_joint_accel_deg_s2`, docs/simcell.md); see
 // docs/fused-acquisition.md.
 #include <array>
 #include <cstddef>
@@ -179,9 +181,10 @@ struct MotionTimeModel {
   /// ROS-Industrial TX90XL description ("from Staubli instruction manual"), unverified; the
   /// simulated cell's ArmConfig uses the same.
   std::array<double, 6> max_joint_speed_deg_s{190, 160, 230, 400, 345, 600};
-  /// ASSUMPTION, UNVERIFIED (not published in our references): full speed in 0.4 s at 100 %,
-  /// i.e. max speed / 0.4 s.
-  std::array<double, 6> max_joint_accel_deg_s2{475, 400, 575, 1000, 862.5, 1500};
+  /// ASSUMPTION, UNVERIFIED (not published in our references): full speed in 0.25 s at 100 %,
+  /// i.e. 4 × max speed. The same assumption as the simulated cell's arm (sim::ArmConfig
+  /// max_joint_accel_deg_s2, config/simcell.toml `[robot] max_joint_accel_deg_s2`): change both.
+  std::array<double, 6> max_joint_accel_deg_s2{760, 640, 920, 1600, 1380, 2400};
   double speed_fraction = 0.2;  ///< tfcald robot.speed_percent / 100
   /// false: VAL3 mdesc.accel/decel stay at 100 % whatever mdesc.vel (the VAL3 application sets
   /// only vel); true: accelerations scale with the speed fraction too (more conservative).
