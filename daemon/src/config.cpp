@@ -380,7 +380,7 @@ void decode_fused(const Decoder& d, const toml::table& root, FusedSection& f) {
       d.section(root, w,
                 {"tof_points", "peakups", "peakup_water_path_mm", "peakup_search_grid",
                  "peakup_search_half_range_deg", "peakup_grid", "peakup_half_range_deg",
-                 "peakup_max_passes", "edge_water_paths_mm", "edge_spins_deg",
+                 "peakup_max_passes", "peakup_accept_fraction", "edge_water_paths_mm", "edge_spins_deg",
                  "edge_scan_half_length_mm", "edge_scan_points", "edge_spread_mm",
                  "robot_position_sigma_mm", "robot_orientation_sigma_urad", "tof_sigma_us"});
   set(f.tof_points, d.integer(t, w, "tof_points", 10, 10000));
@@ -397,6 +397,7 @@ void decode_fused(const Decoder& d, const toml::table& root, FusedSection& f) {
   set(f.peakup_search_half_range_deg, d.number(t, w, "peakup_search_half_range_deg", 0.05, 10));
   set(f.peakup_half_range_deg, d.number(t, w, "peakup_half_range_deg", 0.05, 10));
   set(f.peakup_max_passes, d.integer(t, w, "peakup_max_passes", 1, 9));
+  set(f.peakup_accept_fraction, d.number(t, w, "peakup_accept_fraction", 0.05, 1.0));
   if (auto v = d.number_list(t, w, "edge_water_paths_mm", 8, 1, core::kMaxWaterPathMm))
     f.edge_water_paths_mm = std::move(*v);
   if (auto v = d.number_list(t, w, "edge_spins_deg", 12, -360, 360))

@@ -214,6 +214,7 @@ nlohmann::json config_to_json(const DaemonConfig& c) {
                 {"peakup_grid", f.peakup_grid},
                 {"peakup_half_range_deg", f.peakup_half_range_deg},
                 {"peakup_max_passes", f.peakup_max_passes},
+                {"peakup_accept_fraction", f.peakup_accept_fraction},
                 {"edge_water_paths_mm", f.edge_water_paths_mm},
                 {"edge_spins_deg", f.edge_spins_deg},
                 {"edge_scan_half_length_mm", f.edge_scan_half_length_mm},
@@ -1293,9 +1294,9 @@ struct Engine::Worker {
           const double moved =
               std::atan2(a.cross(tool_estimate.axis).norm(), a.dot(tool_estimate.axis)) *
               core::kRadToDeg;
-          // Accepted when the peak lies in the inner half of the pass; else another pass centred
-          // on it (the coarse search again when it fell outside the grid).
-          centred = moved <= 0.5 * half;
+          // Accepted when the peak lies well inside the pass; else another pass centred on it
+          // (the coarse search again when it fell outside the grid).
+          centred = moved <= f.peakup_accept_fraction * half;
           search = moved > half;
           site_axis = a;
           log_run->info(

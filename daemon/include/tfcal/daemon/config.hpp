@@ -101,6 +101,9 @@ struct FusedSection {
   int peakup_grid = 4;                        ///< every site's fine pass
   double peakup_half_range_deg = 0.6;
   int peakup_max_passes = 3;  ///< per site (a pass whose peak is off-centre is redone)
+  /// A pass is accepted when its fitted peak lies within this fraction of its half range of the
+  /// pass centre; else another pass is centred on it (docs/fused-acquisition.md).
+  double peakup_accept_fraction = 0.7;
   std::vector<double> edge_water_paths_mm;  ///< default: focus and focus − 10 mm
   std::vector<double> edge_spins_deg{0, 180};
   double edge_scan_half_length_mm = 2.0;
