@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "result_view.hpp"
 #include "tfcal/daemon/engine.hpp"
 #include "tfcal/drivers/pulser.hpp"
 #include "tfcal/sim/modbus_server.hpp"
@@ -270,6 +271,13 @@ TEST(Engine, TheFusedRoutineFindsTheWholeToolWhereTofAloneCannot) {
                           "tcp_lateral_sigma_mm", "tool", "flange_T_tool", "fused"})
     EXPECT_EQ(replay.at(key), r.at(key)) << key;
   EXPECT_EQ(replay.at("baseline_tof_only").at("tcp_mm"), b.at("tcp_mm"));
+  // `tfcal result`'s view of this result shows both estimators (cli/result_view.hpp).
+  std::ostringstream view;
+  cli::print_combined_result(r, view);
+  EXPECT_NE(view.str().find("estimator: fused (TOF-only, the paper's solve, beside it)"),
+            std::string::npos)
+      << view.str();
+  EXPECT_NE(view.str().find("records: 15 tof, 2 peak-ups"), std::string::npos) << view.str();
   // The verification aims the fused tool at the focus: it beats the nominal tool there.
   ASSERT_TRUE(r.contains("verification"));
   EXPECT_GT(r.at("verification").value("gain_db_mean", -99.0), 0.0);
