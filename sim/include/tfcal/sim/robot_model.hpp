@@ -33,7 +33,8 @@ struct ArmConfig {
   std::array<double, 6> max_joint_speed_deg_s{190, 160, 230, 400, 345, 600};
   /// Per joint [°/s²], the same at every speed fraction. An ASSUMPTION (no Stäubli figure found):
   /// 4 × the joint's maximum speed, i.e. 0.25 s from rest to full speed. Makes small moves cost
-  /// ≈ 2·√(Δq/a) instead of nothing.
+  /// ≈ 2·√(Δq/a) instead of nothing. The same assumption as core::MotionTimeModel's (the run-time
+  /// estimate of docs/fused-acquisition.md), so that model and this arm time a move alike.
   std::array<double, 6> max_joint_accel_deg_s2{760, 640, 920, 1600, 1380, 2400};
   double encoder_noise_deg = 1e-4;  ///< σ of each reported joint, drawn at every status update
   double time_scale = 1.0;          ///< simulated motion time × this (tests use ≪ 1)
