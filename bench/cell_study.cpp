@@ -7,24 +7,25 @@
 //     SEEDS   number of seeds (default 20); seed k = 1..SEEDS
 //     MODES   letters (default "abc"):
 //       a  arm kinematic errors OFF (D–H σ 0; repeatability 0.011 mm / 25 µrad and 1 % amplitude
-//          jitter on): per parameter RMS error vs truth, mean reported σ, truth within 3σ, for the
-//          result's top level and for its "baseline_tof_only" object when present
-//       b  arm kinematic errors ON (the world's default D–H σ): the error of the predicted beam
-//       spot
-//          and direction on the board over held-out poses (normal incidence at the focus, spread
-//          over the calibrated region) for the nominal, the TOF-only and the result's tool, and the
-//          arm's share (the true tool on the same commanded poses)
+//          jitter on): per parameter RMS error vs truth, mean reported σ, truth within 3σ (per
+//          parameter, the axis as a 2-dof test, and all of TCP x, y, z and the axis jointly), the
+//          Cramér–Rao bound of the run's own records at the hidden truth, for the result's top
+//          level and for its "baseline_tof_only" object
+//       b  arm kinematic errors ON (the world's default D–H σ): the same tables (the "truth" is
+//          then only the world's tool, not the best tool for this arm), and the error of the
+//          predicted beam spot and direction on the board over held-out poses (normal incidence at
+//          the focus, spread over the calibrated region) for the nominal, the TOF-only and the
+//          result's tool, and the arm's share (the true tool on the same commanded poses)
 //       c  the paper's routine: routine "tof", 100 points, arm errors off (as a), same tables
-//     --routine NAME  the [acquisition] routine of modes a and b (default "fused"). The key is
-//                     written whenever this tfcald accepts it (also for mode c's "tof"); today's
-//                     daemon rejects it: then "tof" means no key (its TOF routine) and any other
-//                     routine falls back to that, said so on stdout.
-//     --points N      acquisition.points for modes a and b (default: the config's, 100)
+//     --routine NAME  the [acquisition] routine of modes a and b (default "fused"), written over
+//                     the config's `routine = ...` line
+//     --points N      acquisition.points for modes a and b (default: the config's, 100; the fused
+//                     routine takes its own [fused] tof_points)
 //     --time-scale S  the simulated arm's motion time × S (default 0.01)
 //     --holdout N     held-out poses per seed (default 50)
-//     --fake-fused    harness self-check: each TOF result is wrapped as a fused result JSON
-//                     (INTERFACES.md keys; the TOF numbers relabelled) to exercise those paths
-// Prints markdown tables and the wall time per run.
+//     --problems DIR  write each run's problem file to DIR/<mode><seed>.problem (also of failed
+//                     runs; `tfcal solve --problem FILE` replays the daemon's solve)
+// Prints markdown tables, and per run its records of each kind and its wall time.
 #include <unistd.h>
 
 #include <algorithm>
@@ -49,12 +50,15 @@
 
 #include "tfcal/core/calibration.hpp"
 #include "tfcal/core/fused.hpp"
+#include "tfcal/core/fused_plan.hpp"
 #include "tfcal/core/kinematics.hpp"
 #include "tfcal/core/pose.hpp"
+#include "tfcal/core/problem.hpp"
 #include "tfcal/daemon/config.hpp"
 #include "tfcal/daemon/engine.hpp"
 #include "tfcal/daemon/logging.hpp"
 #include "tfcal/drivers/pulser.hpp"
+#include "tfcal/proto/problem.hpp"
 #include "tfcal/sim/modbus_server.hpp"
 #include "tfcal/sim/pty_pulser.hpp"
 #include "tfcal/sim/scpi_digitizer_server.hpp"
@@ -78,11 +82,7 @@ struct Args {
   std::optional<int> points;
   double time_scale = 0.01;
   int holdout = 50;
-  /// Harness self-check: wrap each TOF result as INTERFACES.md's fused result JSON (estimator
-  /// "fused", the same tool at the top level with lateral/axial σ, the TOF object as
-  /// baseline_tof_only), to exercise the fused code paths before the daemon produces them. The
-  /// numbers are the TOF run's, relabelled.
-  bool fake_fused = false;
+  std::string problems_dir;  ///< --problems DIR: each run's problem file (replay: tfcal solve)
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -145,17 +145,6 @@ std::string set_key(const std::string& text, const std::string& section, const s
   return out.str();
 }
 
-// Inserts `line` right after the [SECTION] header.
-std::string insert_after_section(const std::string& text, const std::string& section,
-                                 const std::string& line) {
-  const std::string header = "\n[" + section + "]\n";
-  const auto at = text.find(header);
-  if (at == std::string::npos) throw std::runtime_error("no [" + section + "] section");
-  std::string out = text;
-  out.insert(at + header.size(), line + "\n");
-  return out;
-}
-
 std::string read_text(const std::string& path) {
   std::ifstream in(path);
   std::ostringstream s;
@@ -170,7 +159,6 @@ struct Mode {
   bool arm_errors = false;
   std::string routine;
   std::optional<int> points;
-  bool write_routine_key = false;  ///< `routine = "..."` in [acquisition] (see main)
 };
 
 /// One tool estimate scored on held-out poses.
@@ -186,9 +174,15 @@ struct RunOutcome {
   core::ToolFrame truth;
   json result;
   std::vector<std::pair<std::string, Holdout>> holdout;  ///< per tool label
-  /// Cramér–Rao bound of the run's TOF records at the hidden truth (core::fused_information with
-  /// the default noise model: 0.011 mm, 25 µrad, 0.3 ns), the bound of the TOF-only estimate.
-  std::optional<core::ToolSigma> tof_crlb;
+  /// Cramér–Rao bounds at the hidden truth (core::fused_information with the problem file's noise
+  /// model) of the run's own records: its TOF records alone (the bound of the TOF-only estimate)
+  /// and all its fused records (TOF + peak-ups + edge crossings, edge lines from the world's board
+  /// as nuisance parameters, the plane offset fixed). Null when the run has no such records.
+  std::optional<core::ToolSigma> tof_crlb, fused_crlb;
+  std::string crlb_error;  ///< why a bound is missing ("" when none is)
+  /// Raw records stored per kind (tof, peakup, edge samples), and the records in the fused solve.
+  int raw_tof = 0, raw_peakup = 0, raw_edge = 0;
+  std::string solve_records;  ///< "15 TOF + 3 peak-ups + 8 crossings", or ""
 };
 
 core::ToolFrame tool_of(const json& j) {
@@ -290,7 +284,7 @@ bool terminal(daemon::RunState s) {
 }
 
 /// The daemon's config: config/tfcald-sim.toml with the cell's ports, a temporary store, the run's
-/// seed and points, and `routine = "..."` in [acquisition] when mode.write_routine_key.
+/// seed, points and routine.
 daemon::DaemonConfig daemon_config(const Cell& cell, const std::string& dir, const Mode& mode,
                                    int seed) {
   const std::string file = kSource + "/config/tfcald-sim.toml";
@@ -305,8 +299,7 @@ daemon::DaemonConfig daemon_config(const Cell& cell, const std::string& dir, con
   t = set_key(t, "verify", "points", "0");
   t = set_key(t, "store", "database", "\"" + dir + "/tfcal.db\"");
   t = set_key(t, "log", "level", "\"warn\"");
-  if (mode.write_routine_key)
-    t = insert_after_section(t, "acquisition", "routine = \"" + mode.routine + "\"");
+  t = set_key(t, "acquisition", "routine", "\"" + mode.routine + "\"");
   return daemon::parse_config(t, file);
 }
 
@@ -325,6 +318,63 @@ sim::WorldConfig world_config(const Mode& mode, int seed, const Args& args) {
     w.arm.dh_angle_sigma_deg = 0;
   }
   return w;
+}
+
+/// The Cramér–Rao bounds of the run's records at the hidden truth (RunOutcome::tof_crlb,
+/// fused_crlb): the run's problem file as the daemon solved it (proto::parse_problem,
+/// core::to_fused_problem: the same peak-up and edge fits), the state = the true tool, the world's
+/// plane offset (fixed) and the world's board edges (core::board_edges numbering, matched by
+/// conversion.edge_ids): outward·X + offset = 0 on the edge.
+void crlb(const daemon::Engine& engine, const std::string& id, const sim::World& world,
+          RunOutcome& out) {
+  const auto text = engine.problem_file(id);
+  if (!text) {
+    out.crlb_error = "problem_file: " + text.error().message;
+    return;
+  }
+  const auto file = proto::parse_problem(*text);
+  if (!file) {
+    out.crlb_error = "parse_problem: " + file.error().to_string();
+    return;
+  }
+  auto conv = core::to_fused_problem(*file);
+  if (!conv) {
+    out.crlb_error = "to_fused_problem: " + conv.error().message();
+    return;
+  }
+  const auto& r = world.config().reflector;
+  core::FusedProblem fp = conv->problem;
+  fp.plane = r.plane;
+  fp.estimate_plane_offset = false;
+  core::FusedState truth;
+  truth.tool = out.truth;
+  truth.plane_d_mm = r.plane.d / r.plane.normal.norm();
+  const core::Board board{r.plane, r.board_centre_mm, r.board_x_axis, r.board_width_mm,
+                          r.board_height_mm};
+  const auto edges = core::board_edges(board);
+  for (const std::size_t k : conv->edge_ids) {
+    const core::BoardEdge& e = edges.at(k);
+    truth.edge_lines.push_back({e.outward, -e.outward.dot(e.point_mm)});
+  }
+  auto bound = [&](const core::FusedProblem& p,
+                   const core::FusedState& s) -> std::optional<core::ToolSigma> {
+    auto info = core::fused_information(p, s);
+    if (!info) {
+      out.crlb_error = "fused_information: " + info.error().message();
+      return std::nullopt;
+    }
+    const Eigen::Matrix<double, 5, 5> c = info->covariance.topLeftCorner<5, 5>();
+    return core::tool_sigma(c, out.truth);
+  };
+  if (!fp.peakups.empty() || !fp.edges.empty()) out.fused_crlb = bound(fp, truth);
+  if (fp.tof.size() >= 6) {
+    core::FusedProblem tof_only = fp;
+    tof_only.peakups.clear();
+    tof_only.edges.clear();
+    core::FusedState s = truth;
+    s.edge_lines.clear();
+    out.tof_crlb = bound(tof_only, s);
+  }
 }
 
 RunOutcome run_one(const Mode& mode, int seed, const Args& args) {
@@ -368,6 +418,20 @@ RunOutcome run_one(const Mode& mode, int seed, const Args& args) {
     std::this_thread::sleep_for(20ms);
   }
   out.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!args.problems_dir.empty()) {
+    if (auto text = engine.problem_file(*id)) {
+      fs::create_directories(args.problems_dir);
+      std::ofstream(fs::path(args.problems_dir) /
+                    (std::string(1, mode.letter) + std::to_string(seed) + ".problem"))
+          << *text;
+    }
+  }
+  if (auto recs = engine.records(*id)) {
+    for (const json& r : recs->at("records")) {
+      const std::string kind = r.value("kind", std::string("tof"));
+      (kind == "peakup" ? out.raw_peakup : kind == "edge" ? out.raw_edge : out.raw_tof) += 1;
+    }
+  }
   if (s.state != daemon::RunState::done) {
     out.error = "run ended " + std::string(daemon::to_string(s.state)) + ": " + s.last_error;
     return out;
@@ -379,15 +443,6 @@ RunOutcome run_one(const Mode& mode, int seed, const Args& args) {
   }
   out.result = *res;
   out.ok = true;
-  if (args.fake_fused && !out.result.contains("estimator")) {
-    json fused = out.result;
-    fused["estimator"] = "fused";
-    const auto& sg = out.result.at("tcp_sigma_mm");
-    fused["tcp_lateral_sigma_mm"] = {sg.at(0), sg.at(1)};
-    fused["tcp_axial_sigma_mm"] = sg.at(2);
-    fused["baseline_tof_only"] = out.result;
-    out.result = std::move(fused);
-  }
   std::vector<std::pair<std::string, core::ToolFrame>> tools;
   tools.emplace_back("nominal", core::ToolFrame{{0, 0, 180}, {0, 0, 1}});
   const std::string est = out.result.value("estimator", std::string("tof_only"));
@@ -400,28 +455,21 @@ RunOutcome run_one(const Mode& mode, int seed, const Args& args) {
   tools.emplace_back("true tool (the arm's share)", cell.wc.true_tool);
   out.holdout =
       score_holdout(*cell.world, tools, args.holdout, static_cast<std::uint64_t>(5000 + seed));
-  if (auto recs = engine.records(*id)) {
-    core::FusedProblem fp;
-    for (const json& r : recs->at("records")) {
-      if (r.value("kind", std::string("tof")) != "tof" || r.value("status", std::string()) != "ok")
-        continue;
-      const core::StaubliPose p{r.at("x_mm").get<double>(),   r.at("y_mm").get<double>(),
-                                r.at("z_mm").get<double>(),   r.at("rx_deg").get<double>(),
-                                r.at("ry_deg").get<double>(), r.at("rz_deg").get<double>()};
-      fp.tof.push_back({.base_T_flange = core::to_transform(p),
-                        .tof_us = r.at("tof_us").get<double>(),
-                        .amplitude = r.value("amplitude_v", 0.0)});
+  if (out.result.contains("fused") && out.result["fused"].contains("records")) {
+    const json& n = out.result["fused"]["records"];
+    out.solve_records = std::to_string(n.value("tof", 0)) + " TOF + " +
+                        std::to_string(n.value("peakup", 0)) + " peak-ups + " +
+                        std::to_string(n.value("edge", 0)) + " crossings";
+    // Crossings whose fit reports σ = 0 or > 1 mm: no real step in the scan (a fit that should
+    // have been refused; σ 0 is an infinite weight in the solve).
+    int suspect = 0;
+    for (const json& e : out.result["fused"].value("edge_fits", json::array())) {
+      const double sg = e.value("crossing_sigma_mm", 0.0);
+      suspect += (!(sg > 0) || sg > 1.0) ? 1 : 0;
     }
-    fp.plane = cell.world->config().reflector.plane;
-    fp.sound_speed_mm_per_us = out.result.at("sound_speed_mm_per_us").get<double>();
-    fp.tof_offset_us = out.result.value("tof_offset_us", 0.0);
-    fp.nominal = core::ToolFrame{{0, 0, 180}, {0, 0, 1}};
-    core::FusedState truth_state;
-    truth_state.tool = out.truth;
-    truth_state.plane_d_mm = fp.plane.d;
-    if (auto info = core::fused_information(fp, truth_state))
-      out.tof_crlb = core::tool_sigma(info->covariance.topLeftCorner<5, 5>(), out.truth);
+    if (suspect > 0) out.solve_records += " (" + std::to_string(suspect) + " with σ 0 or > 1 mm)";
   }
+  crlb(engine, *id, *cell.world, out);
   return out;
 }
 
@@ -429,12 +477,25 @@ RunOutcome run_one(const Mode& mode, int seed, const Args& args) {
 // Tables.
 struct ParamStats {
   std::vector<double> err, sigma, crlb;
+  std::vector<int> inside;  ///< per run: |error| ≤ 3σ (1/0), or −1 without a σ
+};
+
+/// The 3σ region of a 2-dof Gaussian: χ²₂ ≤ −2 ln(1 − 0.9973) = 11.83 (the same 99.73 % as ±3σ
+/// in one dimension).
+constexpr double kChi2TwoDof3Sigma = 11.829;
+
+struct Table {
+  std::vector<ParamStats> p = std::vector<ParamStats>(6);
+  int runs = 0;
+  int axis_inside = 0;   ///< axis error inside the 2-dof 3σ region of its reported covariance
+  int joint_inside = 0;  ///< TCP x, y, z each within 3σ and the axis inside its 2-dof region
 };
 
 /// Per-parameter errors of one result object (top level or baseline_tof_only) vs the truth.
-/// `crlb`: the bound of the same records (TOF-only objects), or null.
-void accumulate(const json& r, const core::ToolFrame& truth, std::vector<ParamStats>& p,
+/// `crlb`: the bound of the same records, or null.
+void accumulate(const json& r, const core::ToolFrame& truth, Table& t,
                 const std::optional<core::ToolSigma>& crlb) {
+  auto& p = t.p;
   if (crlb) {
     for (int i = 0; i < 3; ++i)
       p[static_cast<std::size_t>(i)].crlb.push_back(crlb->tcp_sigma_mm(i));
@@ -446,29 +507,49 @@ void accumulate(const json& r, const core::ToolFrame& truth, std::vector<ParamSt
   const Eigen::Vector3d e = est.tcp_mm - truth.tcp_mm;
   const Eigen::Vector3d a = truth.axis.normalized();
   const Eigen::Vector3d lateral = e - e.dot(a) * a;
+  auto add = [](ParamStats& ps, double err, double sigma) {
+    ps.err.push_back(err);
+    ps.sigma.push_back(sigma);
+    ps.inside.push_back(std::isfinite(sigma) ? (std::abs(err) <= 3 * sigma ? 1 : 0) : -1);
+  };
+  bool joint = true;
   for (int i = 0; i < 3; ++i) {
-    p[static_cast<std::size_t>(i)].err.push_back(e(i));
-    p[static_cast<std::size_t>(i)].sigma.push_back(
+    add(p[static_cast<std::size_t>(i)], e(i),
         r.at("tcp_sigma_mm").at(static_cast<std::size_t>(i)).get<double>());
+    joint = joint && p[static_cast<std::size_t>(i)].inside.back() == 1;
   }
   // Lateral (⟂ the true axis, norm) and axial (along it): σ from the fused keys when present.
-  p[3].err.push_back(lateral.norm());
   double lat_sigma = std::nan("");
   if (r.contains("tcp_lateral_sigma_mm")) {
     const auto& l = r["tcp_lateral_sigma_mm"];
     lat_sigma = std::hypot(l.at(0).get<double>(), l.at(1).get<double>());
   }
-  p[3].sigma.push_back(lat_sigma);
-  p[4].err.push_back(e.dot(a));
-  p[4].sigma.push_back(r.contains("tcp_axial_sigma_mm") ? r["tcp_axial_sigma_mm"].get<double>()
-                                                        : std::nan(""));
+  add(p[3], lateral.norm(), lat_sigma);
+  add(p[4], e.dot(a),
+      r.contains("tcp_axial_sigma_mm") ? r["tcp_axial_sigma_mm"].get<double>() : std::nan(""));
   const double angle =
       std::acos(std::clamp(est.axis.dot(truth.axis.normalized()), -1.0, 1.0)) * core::kRadToDeg;
-  p[5].err.push_back(angle);
-  p[5].sigma.push_back(r.at("axis_sigma_deg").get<double>());
+  add(p[5], angle, r.at("axis_sigma_deg").get<double>());
+  // The axis as a 2-dof test: the error (estimate − truth, in the flange frame) on the reported
+  // principal directions, each over its principal σ.
+  const Eigen::Vector3d da = (est.axis - a) * core::kRadToDeg;
+  double m2 = 0;
+  for (std::size_t k = 0; k < 2; ++k) {
+    Eigen::Vector3d dir;
+    for (std::size_t i = 0; i < 3; ++i)
+      dir(static_cast<int>(i)) = r.at("axis_principal_directions").at(k).at(i).get<double>();
+    const double sg = r.at("axis_sigma_principal_deg").at(k).get<double>();
+    const double c = da.dot(dir.normalized()) / sg;
+    m2 += c * c;
+  }
+  const bool axis_in = m2 <= kChi2TwoDof3Sigma;
+  ++t.runs;
+  t.axis_inside += axis_in ? 1 : 0;
+  t.joint_inside += (joint && axis_in) ? 1 : 0;
 }
 
-void print_param_table(const std::string& title, const std::vector<ParamStats>& p) {
+void print_param_table(const std::string& title, const Table& t) {
+  const auto& p = t.p;
   static const char* names[] = {"TCP x [mm]",     "TCP y [mm]",
                                 "TCP z [mm]",     "TCP lateral, norm ⟂ axis [mm]",
                                 "TCP axial [mm]", "axis angle [°]"};
@@ -476,17 +557,17 @@ void print_param_table(const std::string& title, const std::vector<ParamStats>& 
   const bool bound = !p[0].crlb.empty();
   std::printf(
       "| parameter | RMS error | mean reported σ | truth within 3σ |%s\n|---|---|---|---|%s\n",
-      bound ? " CRLB, same records |" : "", bound ? "---|" : "");
+      bound ? " CRLB, same records (mean) |" : "", bound ? "---|" : "");
   for (std::size_t k = 0; k < p.size(); ++k) {
     double s2 = 0, sig = 0;
     int inside = 0, with_sigma = 0;
     for (std::size_t i = 0; i < p[k].err.size(); ++i) {
       s2 += p[k].err[i] * p[k].err[i];
-      if (std::isfinite(p[k].sigma[i])) {
+      if (p[k].inside[i] >= 0) {
         sig += p[k].sigma[i];
         ++with_sigma;
-        // Lateral: a 2-D norm vs the hypot of the two σ; axis: the angle vs its σ (as reported).
-        if (std::abs(p[k].err[i]) <= 3 * p[k].sigma[i]) ++inside;
+        // Lateral: a 2-D norm vs the hypot of the two σ; axis angle vs its total σ (as reported).
+        inside += p[k].inside[i];
       }
     }
     const double n = static_cast<double>(p[k].err.size());
@@ -502,6 +583,10 @@ void print_param_table(const std::string& title, const std::vector<ParamStats>& 
     }
     std::printf("\n");
   }
+  std::printf("| axis, 2-dof (χ²₂ ≤ 11.83 on the reported principal σ) | | | %d/%d |%s\n",
+              t.axis_inside, t.runs, bound ? " |" : "");
+  std::printf("| jointly: TCP x, y, z each ≤ 3σ and the axis 2-dof | | | %d/%d |%s\n",
+              t.joint_inside, t.runs, bound ? " |" : "");
 }
 
 void print_holdout_table(const std::string& title, const std::vector<RunOutcome>& runs) {
@@ -556,8 +641,8 @@ int parse_args(int argc, char** argv, Args& a) {
       a.time_scale = std::stod(next());
     else if (s == "--holdout")
       a.holdout = std::stoi(next());
-    else if (s == "--fake-fused")
-      a.fake_fused = true;
+    else if (s == "--problems")
+      a.problems_dir = next();
     else if (positional == 0 && !s.empty() && std::isdigit(static_cast<unsigned char>(s[0])))
       a.seeds = std::stoi(s), ++positional;
     else if (positional <= 1 && s.find_first_not_of("abc") == std::string::npos)
@@ -576,7 +661,7 @@ int main(int argc, char** argv) {
     if (parse_args(argc, argv, args) != 0) {
       std::fprintf(stderr,
                    "usage: tfcal_cell_study [SEEDS] [MODES=abc] [--routine NAME] [--points N] "
-                   "[--time-scale S] [--holdout N] [--fake-fused]\n");
+                   "[--time-scale S] [--holdout N] [--problems DIR]\n");
       return 2;
     }
   } catch (const std::exception& e) {
@@ -597,45 +682,21 @@ int main(int argc, char** argv) {
   std::printf(
       "# tfcal_cell_study: %d seeds, modes %s, routine %s, time_scale %g, %d held-out poses\n",
       args.seeds, args.modes.c_str(), args.routine.c_str(), args.time_scale, args.holdout);
-  // Does this tfcald know the routine key and the value? A daemon without the key (today's) rejects
-  // it as unknown and runs its TOF routine when the key is absent. So: the key is written whenever
-  // the daemon accepts it (also "tof": once the fused routine is the default, "no key" no longer
-  // means the paper's routine); a rejected "tof" is left out (today's TOF routine); a rejected
-  // other routine falls back to that, said so on stdout.
-  const auto accepted = [](const std::string& routine, std::string* why) {
-    try {
-      const std::string file = kSource + "/config/tfcald-sim.toml";
-      (void)daemon::parse_config(
-          insert_after_section(read_text(file), "acquisition", "routine = \"" + routine + "\""),
-          file);
-      return true;
-    } catch (const daemon::ConfigError& e) {
-      if (why) *why = e.what();
-      return false;
-    }
-  };
-  const bool tof_key = accepted("tof", nullptr);
-  for (Mode& m : modes) {
-    std::string why;
-    if (m.routine != "tof" && !accepted(m.routine, &why)) {
-      std::printf(
-          "\nnote: this tfcald rejects routine = \"%s\" (%s): mode %c runs today's TOF "
-          "routine\n",
-          m.routine.c_str(), why.c_str(), m.letter);
-      m.routine = "tof";
-    }
-    m.write_routine_key = m.routine != "tof" || tof_key;
-  }
   for (const Mode& mode : modes) {
-    std::printf("\n## Mode %c: %s (routine %s%s%s)\n", mode.letter, mode.name.c_str(),
-                mode.routine.c_str(), mode.write_routine_key ? "" : ", no routine key",
+    std::printf("\n## Mode %c: %s (routine %s%s)\n\n", mode.letter, mode.name.c_str(),
+                mode.routine.c_str(),
                 mode.points ? (", " + std::to_string(*mode.points) + " points").c_str() : "");
+    std::printf(
+        "| seed | outcome | wall time [s] | raw records tof / peakup / edge | in the fused "
+        "solve | held-out spot RMS [mm]: nominal / TOF-only / result / true tool "
+        "|\n|---|---|---|---|---|---|\n");
     std::fflush(stdout);
     std::vector<RunOutcome> runs;
-    std::vector<ParamStats> top(6), base(6);
+    Table top, base;
     std::string top_label = "top level";
     double wall = 0;
     int failed = 0;
+    std::vector<std::string> notes;
     for (int k = 1; k <= args.seeds; ++k) {
       RunOutcome r;
       try {
@@ -643,33 +704,44 @@ int main(int argc, char** argv) {
       } catch (const std::exception& e) {
         r.error = e.what();
       }
+      std::string spots;
+      for (const auto& [label, h] : r.holdout) {
+        char b[32];
+        std::snprintf(b, sizeof b, "%s%.3f", spots.empty() ? "" : " / ", h.spot_rms_mm);
+        spots += b;
+      }
+      std::printf("| %d | %s | %.1f | %d / %d / %d | %s | %s |\n", k,
+                  r.ok ? "done" : ("FAILED: " + r.error).c_str(), r.wall_s, r.raw_tof, r.raw_peakup,
+                  r.raw_edge, r.solve_records.empty() ? "—" : r.solve_records.c_str(),
+                  spots.empty() ? "—" : spots.c_str());
+      std::fflush(stdout);
+      if (!r.crlb_error.empty())
+        notes.push_back("seed " + std::to_string(k) + ": no CRLB: " + r.crlb_error);
       if (!r.ok) {
         ++failed;
-        std::printf("seed %d: FAILED: %s\n", k, r.error.c_str());
-        std::fflush(stdout);
         continue;
       }
       wall += r.wall_s;
-      top_label =
-          "top level (estimator " + r.result.value("estimator", std::string("tof_only")) + ")";
-      const bool top_is_tof = r.result.value("estimator", std::string("tof_only")) == "tof_only";
-      accumulate(r.result, r.truth, top, top_is_tof ? r.tof_crlb : std::nullopt);
+      const std::string est = r.result.value("estimator", std::string("tof_only"));
+      top_label = "top level (estimator " + est + ")";
+      accumulate(r.result, r.truth, top, est == "tof_only" ? r.tof_crlb : r.fused_crlb);
       if (r.result.contains("baseline_tof_only") && r.result["baseline_tof_only"].is_object())
         accumulate(r.result["baseline_tof_only"], r.truth, base, r.tof_crlb);
-      std::fprintf(stderr, "mode %c seed %d: %.1f s\n", mode.letter, k, r.wall_s);
       runs.push_back(std::move(r));
     }
+    for (const auto& n : notes) std::printf("\nnote: %s\n", n.c_str());
     if (runs.empty()) continue;
     const double per_run = wall / static_cast<double>(runs.size());
     std::printf(
-        "\nruns: %zu done, %d failed; wall time per run %.1f s (start → done) → %d runs in "
-        "10 minutes\n",
-        runs.size(), failed, per_run, static_cast<int>(600 / std::max(per_run, 1e-3)));
+        "\nruns: %zu done, %d failed; wall time per run %.1f s (start → done, motion time × %g) "
+        "→ %d runs in 10 minutes\n",
+        runs.size(), failed, per_run, args.time_scale,
+        static_cast<int>(600 / std::max(per_run, 1e-3)));
     print_param_table("Against the hidden truth, " + top_label, top);
-    if (!base[0].err.empty())
+    if (base.runs > 0)
       print_param_table("Against the hidden truth, baseline_tof_only", base);
     else
-      std::printf("\n(no baseline_tof_only object in the result: today's TOF routine)\n");
+      std::printf("\n(no baseline_tof_only object in the result)\n");
     print_holdout_table(
         "Held-out poses (normal incidence at the focus, " + std::to_string(args.holdout) +
             " per seed, over the board less 40 mm): the true beam vs the commanded spot",
