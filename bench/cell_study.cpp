@@ -17,6 +17,7 @@
 //          the focus, spread over the calibrated region) for the nominal, the TOF-only and the
 //          result's tool, and the arm's share (the true tool on the same commanded poses)
 //       c  the paper's routine: routine "tof", 100 points, arm errors off (as a), same tables
+//       d  the paper's routine with the arm's kinematic errors on (as b)
 //     --routine NAME  the [acquisition] routine of modes a and b (default "fused"), written over
 //                     the config's `routine = ...` line
 //     --points N      acquisition.points for modes a and b (default: the config's, 100; the fused
@@ -645,7 +646,7 @@ int parse_args(int argc, char** argv, Args& a) {
       a.problems_dir = next();
     else if (positional == 0 && !s.empty() && std::isdigit(static_cast<unsigned char>(s[0])))
       a.seeds = std::stoi(s), ++positional;
-    else if (positional <= 1 && s.find_first_not_of("abc") == std::string::npos)
+    else if (positional <= 1 && s.find_first_not_of("abcd") == std::string::npos)
       a.modes = s, positional = 2;
     else
       return 2;
@@ -659,9 +660,10 @@ int main(int argc, char** argv) {
   Args args;
   try {
     if (parse_args(argc, argv, args) != 0) {
-      std::fprintf(stderr,
-                   "usage: tfcal_cell_study [SEEDS] [MODES=abc] [--routine NAME] [--points N] "
-                   "[--time-scale S] [--holdout N] [--problems DIR]\n");
+      std::fprintf(
+          stderr,
+          "usage: tfcal_cell_study [SEEDS] [MODES=abc, of abcd] [--routine NAME] [--points N] "
+          "[--time-scale S] [--holdout N] [--problems DIR]\n");
       return 2;
     }
   } catch (const std::exception& e) {
@@ -678,6 +680,9 @@ int main(int argc, char** argv) {
     if (m == 'c')
       modes.push_back(
           {'c', "the paper's routine (TOF, 100 points), arm errors OFF", false, "tof", 100});
+    if (m == 'd')
+      modes.push_back(
+          {'d', "the paper's routine (TOF, 100 points), arm errors ON", true, "tof", 100});
   }
   std::printf(
       "# tfcal_cell_study: %d seeds, modes %s, routine %s, time_scale %g, %d held-out poses\n",
