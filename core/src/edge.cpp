@@ -136,6 +136,18 @@ std::expected<EdgeFit, std::error_code> fit_edge(std::span<const EdgeSample> sam
   f.points_used = static_cast<std::size_t>(m);
   if (!std::isfinite(f.crossing_sigma_mm) || f.crossing_mm < s_min || f.crossing_mm > s_max)
     return std::unexpected(make_error_code(errc::degenerate_geometry));
+  // A step the samples do not resolve is no crossing: at least two samples on each side of it,
+  // a width the sampling can see, a real contrast, and a σ that is neither zero (an exact fit of
+  // too few samples in the transition) nor as wide as the scan.
+  const auto before =
+      std::count_if(s.begin(), s.end(), [&](const EdgeSample& e) { return e.position_mm < th(0); });
+  const auto after = static_cast<std::ptrdiff_t>(s.size()) - before;
+  const double spacing = (s_max - s_min) / static_cast<double>(s.size() - 1);
+  const double contrast = std::abs(f.high - f.low) / std::max(std::abs(f.high), std::abs(f.low));
+  if (before < 2 || after < 2 || f.width_mm < kEdgeMinWidthOverSpacing * spacing ||
+      !(contrast >= kEdgeMinContrast) || !(f.crossing_sigma_mm > 0) ||
+      f.crossing_sigma_mm > 0.5 * (s_max - s_min))
+    return std::unexpected(make_error_code(errc::degenerate_geometry));
   return f;
 }
 

@@ -67,8 +67,11 @@ std::expected<FusedConversion, std::error_code> to_fused_problem(const proto::Pr
     const std::string name = "peakup group " + std::to_string(id) + ": ";
     auto fit = fit_peakup_group(g.poses, g.amplitude, pb.plane.normal);
     if (!fit) {
-      out.rejected.push_back(name + fit.error().message() + " (" + std::to_string(g.poses.size()) +
-                             " samples)");
+      const std::string why = fit.error() == make_error_code(errc::degenerate_geometry)
+                                  ? "no peak bracketed by the grid (the fitted curvature is not "
+                                    "negative definite)"
+                                  : fit.error().message();
+      out.rejected.push_back(name + why + " (" + std::to_string(g.poses.size()) + " samples)");
       continue;
     }
     fit->group = id;
@@ -86,8 +89,11 @@ std::expected<FusedConversion, std::error_code> to_fused_problem(const proto::Pr
     }
     auto fit = fit_edge_group(g.poses, g.amplitude, static_cast<std::size_t>(*g.edges.begin()));
     if (!fit) {
-      out.rejected.push_back(name + fit.error().message() + " (" + std::to_string(g.poses.size()) +
-                             " samples)");
+      const std::string why = fit.error() == make_error_code(errc::degenerate_geometry)
+                                  ? "no step resolved in the scan (the crossing is not bracketed "
+                                    "by the samples, or the amplitude does not fall)"
+                                  : fit.error().message();
+      out.rejected.push_back(name + why + " (" + std::to_string(g.poses.size()) + " samples)");
       continue;
     }
     fit->group = id;
@@ -226,8 +232,23 @@ std::string fused_error_text(const FileSolution& s) {
   if (!s.conversion) return "fused: the records do not convert: " + s.conversion.error().message();
   if (!s.fused) {
     std::string t = "fused: " + s.fused.error().message();
-    if (s.fused.error() == errc::degenerate_geometry)
-      t += " (every edge line needs >= 2 crossings, and the records must determine the tool)";
+    if (s.fused.error() == errc::degenerate_geometry) {
+      // Name what the records hold: the usual cause is an edge line with too few good crossings.
+      const auto& c = *s.conversion;
+      t = "fused: the records do not determine the tool and the edge lines (" +
+          std::to_string(c.problem.tof.size()) + " TOF, " +
+          std::to_string(c.problem.peakups.size()) +
+          " peak-up records; fitted crossings per "
+          "board edge:";
+      for (std::size_t k = 0; k < c.edge_ids.size(); ++k) {
+        std::size_t n = 0;
+        for (const auto& e : c.problem.edges) n += e.edge == k;
+        t += (k ? ", " : " ") + std::string("edge ") + std::to_string(c.edge_ids[k]) + " " +
+             std::to_string(n);
+      }
+      if (c.edge_ids.empty()) t += " none";
+      t += "; each edge line needs ≥ 2 crossings at different spins)";
+    }
     if (!s.conversion->rejected.empty())
       t += "; rejected: " + std::to_string(s.conversion->rejected.size()) + " groups";
     return t;

@@ -1355,6 +1355,21 @@ struct Engine::Worker {
         fr->sigma.axis_sigma_deg);
   }
 
+  /// The echo amplitude on the board at a water path: the largest seen so far there (edge samples
+  /// of scans at that path, and peak-up samples when the peak-ups ran at it).
+  double onboard_level(const std::vector<core::EdgeScan>& scans, double water_path_mm) const {
+    double ref = 0;
+    const auto near = [&](double z) { return std::abs(z - water_path_mm) < 1.0; };
+    for (const auto& r : records) {
+      if (r.status != "ok") continue;
+      if (r.kind == "peakup" && near(focus_path_mm())) ref = std::max(ref, r.amplitude_v);
+      if (r.kind == "edge")
+        for (const auto& sc : scans)
+          if (sc.index == r.group && near(sc.water_path_mm)) ref = std::max(ref, r.amplitude_v);
+    }
+    return ref;
+  }
+
   void edge_stage() {
     const auto& f = cfg.fused;
     core::EdgeScanOptions eo;
@@ -1394,25 +1409,50 @@ struct Engine::Worker {
                          fit->fit.crossing_sigma_mm);
           break;
         }
-        int echoes = 0, total = 0;
+        // Which side of the scan is the step on? Against the on-board level at this water path
+        // (the largest amplitude seen at it so far: edge samples, peak-up samples), a first
+        // sample below half means the edge lies before the scan, a last sample above half beyond
+        // it; a scan without any echo is off the board.
+        const double ref = onboard_level(*scans, sc.water_path_mm);
+        const double half_level = 0.5 * ref;
+        std::vector<std::pair<double, double>> along;  // (s along the scan, amplitude)
+        int echoes = 0;
+        const Eigen::Vector3d origin = sc.start.translation();
         for (const auto& r : records)
           if (r.kind == "edge" && r.group == sc.index && r.status == "ok") {
-            ++total;
+            const Eigen::Vector3d p(r.flange.x_mm, r.flange.y_mm, r.flange.z_mm);
+            along.emplace_back((p - origin).dot(sc.direction), r.amplitude_v);
             echoes += r.tof_us > 0;
           }
-        if (total == 0) break;
+        if (along.empty()) break;
+        std::sort(along.begin(), along.end());
         const double span = sc.positions_mm.back() - sc.positions_mm.front();
-        if (echoes == total)
-          shift += 0.8 * span;
-        else if (echoes == 0)
-          shift -= 0.8 * span;
-        else {
-          log_run->warn("{} (edge {}): no crossing fitted ({}); the solve leaves it out", name,
-                        sc.edge, fit.error().message());
+        // Where the amplitude passes half the on-board level (first straddling pair).
+        std::optional<double> crossing;
+        for (std::size_t i = 1; i < along.size() && !crossing; ++i) {
+          const double a0 = along[i - 1].second - half_level, a1 = along[i].second - half_level;
+          if ((a0 >= 0) != (a1 >= 0))
+            crossing = along[i - 1].first + (along[i].first - along[i - 1].first) * a0 / (a0 - a1);
+        }
+        const char* why = nullptr;
+        if (echoes == 0 || (!crossing && along.front().second < half_level)) {
+          shift -= 0.8 * span;  // off the board: the edge lies before the scan
+          why = "the step lies before the scan";
+        } else if (!crossing) {
+          shift += 0.8 * span;  // on the board throughout: the edge lies beyond it
+          why = "the step lies beyond the scan";
+        } else if (std::abs(*crossing - shift) > 1e-3) {
+          shift = *crossing;  // a step too near an end of the scan: a scan centred on it
+          why = "the step is too near an end of the scan";
+        } else {
+          log_run->warn(
+              "{} (edge {}): no step resolved in the scan although it is centred on it; the solve "
+              "leaves it out",
+              name, sc.edge);
           break;
         }
-        log_run->info("{} (edge {}): the step is outside the scan; extending it by {:+.2f} mm",
-                      name, sc.edge, shift);
+        log_run->info("{} (edge {}): {}; scanning again {:+.2f} mm along it", name, sc.edge, why,
+                      shift);
         for (int k = 0; k < n; ++k) {
           core::PlannedPose pp;
           pp.flange = core::to_staubli(core::edge_scan_pose(

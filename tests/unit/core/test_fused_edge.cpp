@@ -140,5 +140,35 @@ TEST(Edge, Errors) {
   EXPECT_EQ(fit_edge(flat).error(), make_error_code(errc::non_finite_input));
 }
 
+// The scans of a run that missed the step (seen on the simulated cell with the arm's errors on):
+// 7 samples over ±2 mm, all on the board; the step past the first sample; the step between the
+// last two samples. None is a crossing, however well an erf fits the few samples.
+TEST(Edge, ScansThatDoNotResolveTheStepAreRefused) {
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> g(0.0, 0.01);
+  const auto scan = [&](double s0) {
+    std::vector<EdgeSample> v;
+    for (int k = 0; k < 7; ++k) {
+      const double s = -2.0 + 4.0 * k / 6.0;
+      const double a = 0.005 + 0.25 * logistic(s0 - s, 0.27);  // falling: on the board → off it
+      v.push_back({s, a * (1 + g(rng))});
+    }
+    return v;
+  };
+  for (const double s0 : {6.0, -1.9, 1.7}) {  // beyond the scan; before its 2nd sample; at its end
+    const auto r = fit_edge(scan(s0));
+    if (r) {
+      ADD_FAILURE() << "s0 " << s0 << ": crossing " << r->crossing_mm << " ± "
+                    << r->crossing_sigma_mm << ", width " << r->width_mm;
+    } else {
+      EXPECT_EQ(r.error(), make_error_code(errc::degenerate_geometry));
+    }
+  }
+  // The same 7-sample scan with the step inside it is a crossing, within a few σ of the truth.
+  const auto ok = fit_edge(scan(0.3));
+  ASSERT_TRUE(ok) << ok.error().message();
+  EXPECT_NEAR(ok->crossing_mm, 0.3, 4 * ok->crossing_sigma_mm + 0.01);
+}
+
 }  // namespace
 }  // namespace tfcal::core

@@ -47,9 +47,16 @@ struct EdgeFit {
   bool converged = false;
 };
 
+/// Below this width / the mean sample spacing a fitted step is not resolved by the samples.
+inline constexpr double kEdgeMinWidthOverSpacing = 0.3;
+/// Below this |high − low| / max(|high|, |low|) there is no step (an edge echo falls to the noise).
+inline constexpr double kEdgeMinContrast = 0.2;
+
 /// Weighted Levenberg–Marquardt fit of the erf step. Errors: too_few_points (< 6 samples),
-/// non_finite_input, degenerate_geometry (no step in the data: the levels do not differ, or the
-/// crossing falls outside the scanned range).
+/// non_finite_input, degenerate_geometry (no step in the data: the levels do not differ or differ
+/// by less than kEdgeMinContrast, the crossing falls outside the scanned range or has fewer than
+/// two samples on either side, the fitted width is below kEdgeMinWidthOverSpacing × the sample
+/// spacing, or its σ is zero, non-finite or above half the scan).
 std::expected<EdgeFit, std::error_code> fit_edge(std::span<const EdgeSample> samples,
                                                  const EdgeFitOptions& options = {});
 
