@@ -951,9 +951,18 @@ struct Engine::Worker {
     const core::FileSolution sol = core::solve_problem_file(file);
     if (sol.conversion)
       for (const auto& why : sol.conversion->rejected) log_run->warn("fused solve: {}", why);
-    if (!sol.fused)
+    if (!sol.fused) {
+      std::size_t edge_rejects = 0;
+      if (sol.conversion)
+        for (const auto& why : sol.conversion->rejected) edge_rejects += why.rfind("edge", 0) == 0;
       fail("the fused solve failed: " + core::fused_error_text(sol) + " (the TOF-only baseline: " +
-           (sol.baseline ? std::string("solved") : core::baseline_error_text(sol)) + ")");
+           (sol.baseline ? std::string("solved") : core::baseline_error_text(sol)) + ")" +
+           (edge_rejects > 0 ? "; " + std::to_string(edge_rejects) +
+                                   " edge crossings were left out: check plane.board_centre_mm, "
+                                   "board_x_axis and board_size_mm against the board (the scans "
+                                   "look for its edges there); RESUME replays the same records"
+                             : std::string()));
+    }
     const core::FusedResult& fr = *sol.fused;
     log_run->info(
         "fused solve: TCP ({:.4f}, {:.4f}, {:.4f}) mm, σ axial {:.4f} mm, lateral ({:.4f}, "
@@ -964,7 +973,19 @@ struct Engine::Worker {
         sol.baseline
             ? fmt::format(" (TOF-only axis σ {:.4f}°)", sol.baseline->uncertainty.axis_sigma_deg)
             : std::string());
-    return core::result_json(sol, /*tof_offset_given=*/true);
+    json j = core::result_json(sol, /*tof_offset_given=*/true);
+    std::size_t edge_rejects = 0;
+    for (const auto& why : sol.conversion->rejected) edge_rejects += why.rfind("edge", 0) == 0;
+    if (edge_rejects > 0) {
+      const std::string w = std::to_string(edge_rejects) +
+                            " edge crossings were left out (fused.rejected): the lateral TCP rests "
+                            "on fewer crossings, see tcp_lateral_sigma_mm; check "
+                            "plane.board_centre_mm, board_x_axis and board_size_mm against the "
+                            "board (the scans look for its edges there)";
+      log_run->warn("{}", w);
+      j["warnings"] = json::array({w});
+    }
+    return j;
   }
 
   json solve() {

@@ -623,6 +623,50 @@ TEST(Engine, AFusedRunInterruptedInItsPeakUpsResumesWithoutRetakingASample) {
   EXPECT_EQ(res->value("estimator", ""), "fused");
 }
 
+TEST(Engine, AFusedRunOnAWrongBoardOutlineSaysWhichCrossingsItLeftOutAndWhatToCheck) {
+  // The config says the board is 300 mm wide; the real one is 260 mm: the scans of the ±u edge
+  // find no edge where the outline puts it (and their rescans neither). Those crossings are left
+  // out, the lateral TCP across that edge then rests on the TOF and peak-up records alone, and the
+  // result says so: the rejected groups, a warning naming the outline keys, and an honest σ.
+  Cell cell([](sim::WorldConfig& w) {
+    w.transducer.focal_length_mm = 133.0;
+    w.arm.dh_length_sigma_mm = 0;
+    w.arm.dh_angle_sigma_deg = 0;
+    w.reflector.board_width_mm = 260.0;
+  });
+  const TempDir temp("fused_board");
+  const std::string& dir = temp.path;
+  auto cfg = config_for(cell, dir);
+  cfg.acquisition.routine = "fused";
+  cfg.verify.points = 0;
+  daemon::Engine engine(cfg, fast_options());
+  auto id = engine.start({});
+  ASSERT_TRUE(id);
+  const auto s = wait_for(
+      engine, [](const auto& st) { return terminal(st.state); }, 300s);
+  ASSERT_EQ(s.state, daemon::RunState::done) << s.last_error;
+  auto res = engine.result(*id);
+  ASSERT_TRUE(res);
+  const json& r = *res;
+  int edge_rejected = 0;
+  for (const auto& why : r.at("fused").at("rejected"))
+    edge_rejected += why.get<std::string>().rfind("edge group", 0) == 0;
+  EXPECT_EQ(edge_rejected, 4);  // the four crossings of the ±u edge
+  ASSERT_TRUE(r.contains("warnings"));
+  EXPECT_NE(r.at("warnings").at(0).get<std::string>().find("board_size_mm"), std::string::npos);
+  // The lateral σ across the missing edge is the TOF + peak-up one (≈ 0.3 mm), not the crossings'
+  // ≈ 0.01 mm, and the truth lies within it.
+  const double lat_max = r.at("tcp_lateral_sigma_mm").at(0).get<double>();
+  EXPECT_GT(lat_max, 0.1);
+  const Eigen::Vector3d err = vec3_of(r.at("tcp_mm")) - cell.wc.true_tool.tcp_mm;
+  EXPECT_LT(err.norm(), 4 * lat_max);
+  auto recs = engine.records(*id);
+  ASSERT_TRUE(recs);
+  std::map<std::string, int> kinds;
+  for (const auto& rec : recs->at("records")) ++kinds[rec.at("kind").get<std::string>()];
+  EXPECT_GT(kinds["edge"], 8 * 7);  // the missed crossings were scanned again
+}
+
 TEST(Engine, ALostControllerHeartbeatFailsTheRunAfterTheGiveUpTime) {
   // The controller application stops bumping its heartbeat 0.2 s after start-up; its Modbus
   // server still answers. Slower motion (time_scale 0.2) keeps the run going long enough.
