@@ -96,14 +96,6 @@ json record_json(const StoredRecord& r) {
   return j;
 }
 
-/// The solve result with the keys of `tfcal solve --json` (merge: replace by the shared proto
-/// function once it exists).
-// The result JSON has the keys of `tfcal solve --json`, from the one shared function in proto/.
-// A run's problem carries its TOF offset from the config: it counts as given.
-json solve_json(const core::CalibrationResult& r, const core::CalibrationProblem& pb) {
-  return proto::to_json(core::summarize(pb, r, /*tof_offset_given=*/true));
-}
-
 json planned_json(const core::PlannedPose& p) {
   json j = pose_json(p.flange);
   j["index"] = p.index;
@@ -944,25 +936,26 @@ struct Engine::Worker {
     return f;
   }
 
-  /// The fused solve of every record with the TOF-only solve beside it: the same function as
-  /// `tfcal solve --problem` on the run's problem file, so a replay gives the same digits.
-  json fused_result() {
-    const proto::ProblemFile file = problem_file();
-    const core::FileSolution sol = core::solve_problem_file(file);
+  /// The fused result object of a solution (the fused tool at the top, the TOF-only solve beside
+  /// it), with a warning when edge crossings were left out; fails the run when the fused side did
+  /// not solve.
+  json fused_result(const core::FileSolution& sol) {
+    std::size_t edge_rejects = 0;
     if (sol.conversion)
-      for (const auto& why : sol.conversion->rejected) log_run->warn("fused solve: {}", why);
-    if (!sol.fused) {
-      std::size_t edge_rejects = 0;
-      if (sol.conversion)
-        for (const auto& why : sol.conversion->rejected) edge_rejects += why.rfind("edge", 0) == 0;
+      for (const auto& why : sol.conversion->rejected) {
+        log_run->warn("fused solve: {}", why);
+        edge_rejects += why.rfind("edge", 0) == 0;
+      }
+    const std::string outline_hint =
+        "check plane.board_centre_mm, board_x_axis and board_size_mm against the board (the "
+        "scans look for its edges there)";
+    if (!sol.fused)
       fail("the fused solve failed: " + core::fused_error_text(sol) + " (the TOF-only baseline: " +
            (sol.baseline ? std::string("solved") : core::baseline_error_text(sol)) + ")" +
            (edge_rejects > 0 ? "; " + std::to_string(edge_rejects) +
-                                   " edge crossings were left out: check plane.board_centre_mm, "
-                                   "board_x_axis and board_size_mm against the board (the scans "
-                                   "look for its edges there); RESUME replays the same records"
+                                   " edge crossings were left out: " + outline_hint +
+                                   "; RESUME replays the same records"
                              : std::string()));
-    }
     const core::FusedResult& fr = *sol.fused;
     log_run->info(
         "fused solve: TCP ({:.4f}, {:.4f}, {:.4f}) mm, σ axial {:.4f} mm, lateral ({:.4f}, "
@@ -974,32 +967,34 @@ struct Engine::Worker {
             ? fmt::format(" (TOF-only axis σ {:.4f}°)", sol.baseline->uncertainty.axis_sigma_deg)
             : std::string());
     json j = core::result_json(sol, /*tof_offset_given=*/true);
-    std::size_t edge_rejects = 0;
-    for (const auto& why : sol.conversion->rejected) edge_rejects += why.rfind("edge", 0) == 0;
     if (edge_rejects > 0) {
       const std::string w = std::to_string(edge_rejects) +
                             " edge crossings were left out (fused.rejected): the lateral TCP rests "
-                            "on fewer crossings, see tcp_lateral_sigma_mm; check "
-                            "plane.board_centre_mm, board_x_axis and board_size_mm against the "
-                            "board (the scans look for its edges there)";
+                            "on fewer crossings, see tcp_lateral_sigma_mm; " +
+                            outline_hint;
       log_run->warn("{}", w);
       j["warnings"] = json::array({w});
     }
     return j;
   }
 
+  /// The run's solve: `core::solve_problem_file` on the run's problem file, the same function as
+  /// `tfcal solve --problem`, so a replay gives the same digits ("tof": the TOF-only solve;
+  /// "fused": the fused solve with the TOF-only solve of the TOF records beside it).
   json solve() {
     state(RunState::solving, "solving");
-    const proto::ProblemFile file = problem_file(/*tof_only=*/true);
-    const core::CalibrationProblem pb = core::to_calibration_problem(file);
-    auto res = core::solve_calibration(pb);
-    if (!res)
+    const core::FileSolution sol = core::solve_problem_file(problem_file());
+    const core::CalibrationProblem& pb = sol.tof_problem;
+    if (!sol.baseline)
       fail("solve failed with " + std::to_string(pb.records.size()) +
-           " measured records: " + res.error().message());
-    json j = solve_json(*res, pb);
+           " measured TOF records: " + sol.baseline.error().message());
+    const core::CalibrationResult* res = &*sol.baseline;
+    // A run's problem carries its TOF offset from the config: it counts as given.
+    json j =
+        routine == "fused" ? fused_result(sol) : core::result_json(sol, /*tof_offset_given=*/true);
     // Figure 8: the solution from the first 10, 20, … measured records.
     json f8 = json::array();
-    const std::size_t m = file.records.size();
+    const std::size_t m = pb.records.size();
     std::vector<std::size_t> counts;
     for (std::size_t k = 10; k < m; k += 10) counts.push_back(k);
     counts.push_back(m);
@@ -1022,12 +1017,6 @@ struct Engine::Worker {
     for (const auto& r : records) {
       no_echo += r.status == "no_echo";
       unreachable += r.status == "unreachable";
-    }
-    if (routine == "fused") {
-      j = fused_result();
-      j["figure8"] = f8;  // the TOF-only solve's convergence
-    } else {
-      j["estimator"] = "tof_only";
     }
     j["run_id"] = run_id;
     j["points_planned"] = plan.size();
