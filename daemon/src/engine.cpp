@@ -1146,8 +1146,10 @@ struct Engine::Worker {
   }
   int planned_samples() const {
     const auto& f = cfg.fused;
-    const int peak =
-        f.peakup_search_grid * f.peakup_search_grid + f.peakups * f.peakup_grid * f.peakup_grid;
+    // The first site's search pass, one fine pass at every other site; extra passes and rescans
+    // raise the total as they happen.
+    const int peak = f.peakup_search_grid * f.peakup_search_grid +
+                     (f.peakups - 1) * f.peakup_grid * f.peakup_grid;
     const int edge =
         2 * static_cast<int>(edge_paths_mm().size() * f.edge_spins_deg.size()) * f.edge_scan_points;
     return peak + edge;

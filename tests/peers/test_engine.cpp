@@ -257,6 +257,10 @@ TEST(Engine, TheFusedRoutineFindsTheWholeToolWhereTofAloneCannot) {
   EXPECT_EQ(kinds["tof"], 15);
   EXPECT_GE(kinds["peakup"], 5 * 5 + 4 * 4);
   EXPECT_GE(kinds["edge"], 8 * 7);
+  // STATUS counted every sample against the planned total (15 + 25 + 16 + 56 without rescans).
+  const auto st = engine.status();
+  EXPECT_EQ(st.points_done, static_cast<int>(recs->at("records").size()));
+  EXPECT_EQ(st.points_total, std::max(15 + 25 + 16 + 56, st.points_done));
   // The exported problem (every kind of record, the noise model) replays bit for bit through
   // `tfcal solve --problem --json`: the fused tool and its σ, and the TOF-only baseline.
   auto problem = engine.problem_file(*id);
