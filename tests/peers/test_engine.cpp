@@ -143,10 +143,36 @@ daemon::StatusSnapshot wait_end(const daemon::Engine& e) {
   return wait_for(e, [](const auto& s) { return terminal(s.state); });
 }
 
-std::map<std::string, int> status_counts(const json& records) {
+std::map<std::string, int> counts_of(const json& records, const char* key) {
   std::map<std::string, int> n;
-  for (const auto& r : records.at("records")) ++n[r.at("status").get<std::string>()];
+  for (const auto& r : records.at("records")) ++n[r.at(key).get<std::string>()];
   return n;
+}
+std::map<std::string, int> status_counts(const json& records) {
+  return counts_of(records, "status");
+}
+std::map<std::string, int> kind_counts(const json& records) {
+  return counts_of(records, "kind");
+}
+
+/// The paper's probe (Olympus V324-SU-F5.25IN, focused at 133 mm, as config/simcell.toml), for the
+/// fused routine's peak-ups and edge scans.
+void paper_probe(sim::WorldConfig& w) {
+  w.transducer.focal_length_mm = 133.0;
+}
+/// … on an arm without D–H errors (repeatability noise only).
+void paper_probe_exact_arm(sim::WorldConfig& w) {
+  paper_probe(w);
+  w.arm.dh_length_sigma_mm = 0;
+  w.arm.dh_angle_sigma_deg = 0;
+}
+
+/// config_for with the fused routine (the product's default; config_for's is the paper's).
+daemon::DaemonConfig fused_config_for(const Cell& cell, const std::string& dir, int verify_points) {
+  auto c = config_for(cell, dir);
+  c.acquisition.routine = "fused";
+  c.verify.points = verify_points;
+  return c;
 }
 
 /// The solved tool vs the truth: each TCP component within 3σ + slack_mm, the axis within
@@ -210,17 +236,9 @@ TEST(Engine, TheFusedRoutineFindsTheWholeToolWhereTofAloneCannot) {
   // bounds below are 3× those, while the TOF-only solve of the same run's 15 TOF records has
   // σ ≈ 1.5° / 1.7 mm (docs/fused-acquisition.md): a fused estimator that regressed to TOF-only
   // accuracy fails here with near certainty.
-  Cell cell([](sim::WorldConfig& w) {
-    w.transducer.focal_length_mm = 133.0;  // the paper's V324-SU-F5.25IN (config/simcell.toml)
-    w.arm.dh_length_sigma_mm = 0;
-    w.arm.dh_angle_sigma_deg = 0;
-  });
+  Cell cell(paper_probe_exact_arm);
   const TempDir temp("fused");
-  const std::string& dir = temp.path;
-  auto cfg = config_for(cell, dir);
-  cfg.acquisition.routine = "fused";
-  cfg.verify.points = 4;
-  daemon::Engine engine(cfg, fast_options());
+  daemon::Engine engine(fused_config_for(cell, temp.path, 4), fast_options());
   auto id = engine.start({});
   ASSERT_TRUE(id);
   const auto s = wait_for(
@@ -252,8 +270,7 @@ TEST(Engine, TheFusedRoutineFindsTheWholeToolWhereTofAloneCannot) {
   // Every kind was measured and stored.
   auto recs = engine.records(*id);
   ASSERT_TRUE(recs);
-  std::map<std::string, int> kinds;
-  for (const auto& rec : recs->at("records")) ++kinds[rec.at("kind").get<std::string>()];
+  auto kinds = kind_counts(*recs);
   EXPECT_EQ(kinds["tof"], 15);
   EXPECT_GE(kinds["peakup"], 5 * 5 + 4 * 4);
   EXPECT_GE(kinds["edge"], 8 * 7);
@@ -265,7 +282,7 @@ TEST(Engine, TheFusedRoutineFindsTheWholeToolWhereTofAloneCannot) {
   // `tfcal solve --problem --json`: the fused tool and its σ, and the TOF-only baseline.
   auto problem = engine.problem_file(*id);
   ASSERT_TRUE(problem) << problem.error().message;
-  const std::string path = dir + "/problem.txt";
+  const std::string path = temp.path + "/problem.txt";
   std::ofstream(path) << *problem;
   std::ostringstream out, cli_err;
   const int code = cli::run({"solve", "--problem", path, "--json"}, out, cli_err);
@@ -577,12 +594,9 @@ TEST(Engine, AFusedRunInterruptedInItsPeakUpsResumesWithoutRetakingASample) {
   // fits of earlier passes), so a resumed run replans exactly what it would have done: the
   // stored samples are kept, none is measured twice (the store refuses a repeated point), and the
   // run completes with the fused result.
-  Cell cell([](sim::WorldConfig& w) { w.transducer.focal_length_mm = 133.0; });
+  Cell cell(paper_probe);
   const TempDir temp("fused_resume");
-  const std::string& dir = temp.path;
-  auto cfg = config_for(cell, dir);
-  cfg.acquisition.routine = "fused";
-  cfg.verify.points = 0;
+  const auto cfg = fused_config_for(cell, temp.path, 0);
   std::string id;
   {
     daemon::Engine engine(cfg, fast_options());
@@ -597,8 +611,7 @@ TEST(Engine, AFusedRunInterruptedInItsPeakUpsResumesWithoutRetakingASample) {
   daemon::Engine engine(cfg, fast_options());
   const json before = *engine.records(id);
   const std::size_t stored = before.at("records").size();
-  std::map<std::string, int> kinds_before;
-  for (const auto& r : before.at("records")) ++kinds_before[r.at("kind").get<std::string>()];
+  auto kinds_before = kind_counts(before);
   EXPECT_EQ(kinds_before["tof"], 15);
   EXPECT_GE(kinds_before["peakup"], 1);
   EXPECT_EQ(kinds_before["edge"], 0);
@@ -633,17 +646,11 @@ TEST(Engine, AFusedRunOnAWrongBoardOutlineSaysWhichCrossingsItLeftOutAndWhatToCh
   // out, the lateral TCP across that edge then rests on the TOF and peak-up records alone, and the
   // result says so: the rejected groups, a warning naming the outline keys, and an honest σ.
   Cell cell([](sim::WorldConfig& w) {
-    w.transducer.focal_length_mm = 133.0;
-    w.arm.dh_length_sigma_mm = 0;
-    w.arm.dh_angle_sigma_deg = 0;
+    paper_probe_exact_arm(w);
     w.reflector.board_width_mm = 260.0;
   });
   const TempDir temp("fused_board");
-  const std::string& dir = temp.path;
-  auto cfg = config_for(cell, dir);
-  cfg.acquisition.routine = "fused";
-  cfg.verify.points = 0;
-  daemon::Engine engine(cfg, fast_options());
+  daemon::Engine engine(fused_config_for(cell, temp.path, 0), fast_options());
   auto id = engine.start({});
   ASSERT_TRUE(id);
   const auto s = wait_for(
@@ -666,9 +673,7 @@ TEST(Engine, AFusedRunOnAWrongBoardOutlineSaysWhichCrossingsItLeftOutAndWhatToCh
   EXPECT_LT(err.norm(), 4 * lat_max);
   auto recs = engine.records(*id);
   ASSERT_TRUE(recs);
-  std::map<std::string, int> kinds;
-  for (const auto& rec : recs->at("records")) ++kinds[rec.at("kind").get<std::string>()];
-  EXPECT_GT(kinds["edge"], 8 * 7);  // the missed crossings were scanned again
+  EXPECT_GT(kind_counts(*recs)["edge"], 8 * 7);  // the missed crossings were scanned again
 }
 
 TEST(Engine, ALostControllerHeartbeatFailsTheRunAfterTheGiveUpTime) {
